@@ -1,0 +1,190 @@
+"""The 7-DOF human arm: anthropometric sizes, anatomical joint limits, rest pose, cost weights, palm frame.
+
+Base frame (URDF root `<side>_shoulder`): the shoulder centre, x forward, y left, z up. At zero the arm hangs
+straight down, the palm facing the body and the thumb forward. Joint order and positive directions:
+shoulder flexion (arm forwards), abduction (arm sideways, away from the body), internal rotation, elbow flexion,
+forearm pronation, wrist flexion (towards the palm), ulnar deviation (towards the little finger).
+The left arm is the mirror image of the right through the x-z plane.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+
+from kinematics.chain import SerialArm
+from kinematics.se3 import check_transforms, invert
+from kinematics.srs_ik import SRSGeometry, solve, swivel_angle
+from kinematics.urdf import JointSpec, emit_urdf
+
+# Segment lengths as fractions of stature (Drillis and Contini, tabled by Winter).
+UPPER_ARM_RATIO = 0.186
+FOREARM_RATIO = 0.146
+HAND_RATIO = 0.108
+SHOULDER_HEIGHT_RATIO = 0.818
+SHOULDER_WIDTH_RATIO = 0.259
+# The palm frame (centre of the grip) along the fingers and out of the palm, as fractions of hand length.
+GRIP_ALONG_RATIO = 0.4
+GRIP_OUT_RATIO = 0.2
+IK_CHUNK = 8192  # targets per closed-form batch
+
+JOINTS = (
+    "shoulder_flexion",
+    "shoulder_abduction",
+    "shoulder_rotation",
+    "elbow_flexion",
+    "forearm_pronation",
+    "wrist_flexion",
+    "wrist_deviation",
+)
+# Range of motion in degrees (AAOS): (min, max) in the positive directions of the module docstring.
+# Shoulder adduction is not in the AAOS table; 30 degrees (Kendall) lets the hand cross the body.
+RANGE_OF_MOTION_DEG = (
+    (-60.0, 180.0),  # extension 60 / flexion 180
+    (-30.0, 180.0),  # adduction 30 / abduction 180
+    (-90.0, 70.0),  # external 90 / internal 70
+    (0.0, 150.0),  # elbow flexion
+    (-80.0, 80.0),  # supination 80 / pronation 80
+    (-70.0, 80.0),  # extension 70 / flexion 80
+    (-20.0, 30.0),  # radial 20 / ulnar 30
+)
+# Relaxed forearm-forward pose: upper arm near the body, elbow bent, thumb up.
+REST_DEG = (10.0, 15.0, 0.0, 80.0, 0.0, 0.0, 0.0)
+WEIGHTS = (1.0, 1.0, 0.6, 0.6, 0.4, 0.3, 0.3)
+
+# Axis of each joint (right arm) in its frame at zero; the left arm's axes are -M a with M = diag(1, -1, 1).
+RIGHT_AXES = ((0, -1, 0), (-1, 0, 0), (0, 0, 1), (0, -1, 0), (0, 0, 1), (1, 0, 0), (0, 1, 0))
+# Euler signs of the closed form (shoulder Ry Rx Rz, wrist Rz Rx Ry) for each side; the elbow is fixed about -y.
+SIGNS = {"right": (-1, -1, 1, 1, 1, 1, 1), "left": (-1, 1, -1, 1, -1, -1, 1)}
+
+
+@dataclass
+class HumanIKSolution:
+    """IK solutions of targets [B]: q [B, N, 7] (radians), valid [B, N]; for each, its swivel angle [B, N] and
+    the spacing of the swivel samples on its branch [B, N]."""
+
+    q: torch.Tensor
+    valid: torch.Tensor
+    swivel: torch.Tensor
+    swivel_step: torch.Tensor
+
+
+class HumanArm(SerialArm):
+    """A person's arm of a given stature (metres) and side, with the palm frame as the tool.
+
+    Palm frame: origin at the centre of the grip, z out of the palm towards the object, x along the fingers.
+    `rest` (q*) and `weights` (w) define the ergonomic cost `sqrt(sum w (q - q*)^2)`; both are radians-based
+    tensors [7] and may be overridden.
+    """
+
+    def __init__(
+        self,
+        stature: float = 1.75,
+        side: str = "right",
+        rest: torch.Tensor | None = None,
+        weights: torch.Tensor | None = None,
+    ):
+        if not (isinstance(stature, int | float) and math.isfinite(stature) and 0.5 <= stature <= 2.5):
+            raise ValueError(f"stature: expected metres in [0.5, 2.5], got {stature!r}")
+        if side not in SIGNS:
+            raise ValueError(f"side: expected 'right' or 'left', got {side!r}")
+        self.stature = float(stature)
+        self.side = side
+        self.upper_arm = UPPER_ARM_RATIO * stature
+        self.forearm = FOREARM_RATIO * stature
+        self.hand = HAND_RATIO * stature
+        self.shoulder_height = SHOULDER_HEIGHT_RATIO * stature
+        self.shoulder_width = SHOULDER_WIDTH_RATIO * stature
+        mirror = 1.0 if side == "right" else -1.0
+        axes = [(-x, y, -z) if side == "left" else (x, y, z) for x, y, z in RIGHT_AXES]
+        limits = [(math.radians(lo), math.radians(hi)) for lo, hi in RANGE_OF_MOTION_DEG]
+        prefix = f"{side}_"
+        links = [
+            f"{prefix}shoulder",
+            f"{prefix}shoulder_flexion_link",
+            f"{prefix}shoulder_abduction_link",
+            f"{prefix}upper_arm",
+            f"{prefix}forearm",
+            f"{prefix}forearm_pronation_link",
+            f"{prefix}wrist_flexion_link",
+            f"{prefix}hand",
+        ]
+        origins = [(0.0, 0.0, 0.0)] * 3 + [(0.0, 0.0, -self.upper_arm), (0.0, 0.0, 0.0)]
+        origins += [(0.0, 0.0, -self.forearm), (0.0, 0.0, 0.0)]
+        specs = [
+            JointSpec(
+                name=prefix + joint,
+                parent=links[i],
+                child=links[i + 1],
+                kind="revolute",
+                xyz=origins[i],
+                axis=axes[i],
+                lower=limits[i][0],
+                upper=limits[i][1],
+                velocity=3.0,
+            )
+            for i, joint in enumerate(JOINTS)
+        ]
+        # Palm: x along the fingers (-z of the hand), z out of the palm (towards the body at zero: +y right).
+        self.hand_T_palm = torch.tensor(
+            [
+                [0.0, -mirror, 0.0, 0.0],
+                [0.0, 0.0, mirror, mirror * GRIP_OUT_RATIO * self.hand],
+                [-1.0, 0.0, 0.0, -GRIP_ALONG_RATIO * self.hand],
+                [0.0, 0.0, 0.0, 1.0],
+            ],
+            dtype=torch.float64,
+        )
+        specs.append(
+            JointSpec(
+                name=f"{prefix}palm_joint",
+                parent=links[-1],
+                child=f"{prefix}palm",
+                kind="fixed",
+                xyz=tuple(self.hand_T_palm[:3, 3].tolist()),
+                rpy=(0.0, math.pi / 2, mirror * math.pi / 2),
+            )
+        )
+        super().__init__(emit_urdf(f"human_{side}_arm", links[0], specs), f"{prefix}palm", links[0])
+        self.geometry = SRSGeometry(self.upper_arm, self.forearm, SIGNS[side], self.joint_limits)
+        self.rest = torch.tensor([math.radians(v) for v in REST_DEG], dtype=torch.float64) if rest is None else rest
+        self.weights = torch.tensor(WEIGHTS, dtype=torch.float64) if weights is None else weights
+        for name, value in (("rest", self.rest), ("weights", self.weights)):
+            if not isinstance(value, torch.Tensor) or value.shape != (7,) or not torch.isfinite(value).all():
+                raise ValueError(f"{name}: expected a finite tensor of shape [7]")
+        if not self.within_limits(self.rest.to(torch.float64)):
+            raise ValueError("rest: the rest configuration lies outside the joint limits")
+        if (self.weights < 0).any():
+            raise ValueError("weights: cost weights must be non-negative")
+
+    def inverse(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> HumanIKSolution:
+        """Closed-form IK of palm poses [..., 4, 4] in the shoulder frame: q [..., N, 7], valid [..., N].
+
+        N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
+        is within the joint limits and reaches its target; an unreachable target has no valid solution.
+        """
+        check_transforms(base_T_palm, "base_T_palm")
+        if not isinstance(swivel_samples, int) or swivel_samples < 1:
+            raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
+        batch = base_T_palm.shape[:-2]
+        flat = base_T_palm.reshape(-1, 4, 4)
+        base_T_hand = flat @ invert(self.hand_T_palm.to(flat.dtype))
+        # Chunks keep the intermediate tensors in cache: about 1.3x the throughput of one 1e5 batch here.
+        parts = [
+            solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+            for chunk in base_T_hand.split(IK_CHUNK)
+        ]
+        n = parts[0].q.shape[1]
+
+        def joined(field: str, *tail: int) -> torch.Tensor:
+            return torch.cat([getattr(part, field) for part in parts]).reshape(*batch, n, *tail)
+
+        return HumanIKSolution(
+            q=joined("q", 7), valid=joined("valid"), swivel=joined("swivel"), swivel_step=joined("swivel_step")
+        )
+
+    def swivel(self, q: torch.Tensor) -> torch.Tensor:
+        """Swivel angle [...] in [0, 2pi) of configurations [..., 7], in the convention of `inverse`."""
+        return swivel_angle(q, self.geometry)

@@ -1,0 +1,1 @@
+"""The handover planning service: its adapters (CLI now; planner core, HTTP and zenoh as they land)."""

@@ -1,0 +1,149 @@
+"""Closed-form human-arm IK: coverage, exactness, limits, swivel density, bad input."""
+
+import math
+
+import pytest
+import torch
+
+from kinematics import HumanArm, PoseError
+from kinematics.se3 import make_transform, pose_error, rot_x, rot_y, rot_z
+from kinematics.srs_ik import other_branch, shoulder_euler, wrist_euler
+from tests.conftest import random_configurations
+
+POSITION_TOLERANCE, ROTATION_TOLERANCE = 1e-4, 1e-3
+
+
+def wrapped(angle: torch.Tensor) -> torch.Tensor:
+    return (angle + math.pi).remainder(2 * math.pi) - math.pi
+
+
+def assert_solutions_are_exact(arm: HumanArm, targets: torch.Tensor, solution) -> None:
+    """Every valid solution lies within the limits and reaches its target, checked in float64."""
+    q = solution.q.double()
+    assert arm.within_limits(q)[solution.valid].all()
+    distance, angle = pose_error(arm.forward(q), targets.double().unsqueeze(-3))
+    assert distance[solution.valid].max() <= POSITION_TOLERANCE
+    assert angle[solution.valid].max() <= ROTATION_TOLERANCE
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_ik_of_10k_random_configurations(side):
+    arm = HumanArm(side=side)
+    q0 = random_configurations(arm.joint_limits, 10_000, seed=11)
+    targets = arm.forward(q0)
+    solution = arm.inverse(targets, swivel_samples=16)
+    solved = solution.valid.any(-1)
+    assert solved.float().mean() >= 0.995
+    assert_solutions_are_exact(arm, targets, solution)
+
+    # The solution nearest to the original configuration lies within one swivel step of it.
+    difference = wrapped(solution.q - q0[:, None]).abs().amax(-1)
+    nearest = torch.where(solution.valid, difference, math.inf).argmin(-1, keepdim=True)
+    swivel_gap = wrapped(solution.swivel.gather(-1, nearest)[:, 0] - arm.swivel(q0)).abs()
+    step = solution.swivel_step.gather(-1, nearest)[:, 0]
+    assert (swivel_gap[solved] <= step[solved] + 1e-9).all()
+
+
+def test_float32_solutions_meet_the_tolerances(right_arm):
+    q0 = random_configurations(right_arm.joint_limits, 2000, seed=12)
+    targets = right_arm.forward(q0).float()
+    solution = right_arm.inverse(targets)
+    assert solution.q.dtype == torch.float32
+    assert solution.valid.any(-1).float().mean() >= 0.995
+    assert_solutions_are_exact(right_arm, targets, solution)
+
+
+def test_returned_swivel_angles_are_those_of_the_solutions(right_arm):
+    q0 = random_configurations(right_arm.joint_limits, 200, seed=13)
+    solution = right_arm.inverse(right_arm.forward(q0))
+    gap = wrapped(right_arm.swivel(solution.q) - solution.swivel).abs()
+    assert gap[solution.valid].max() < 1e-5  # ill-conditioned only as the elbow straightens
+
+
+def test_more_swivel_samples_give_more_solutions(right_arm):
+    targets = right_arm.forward(random_configurations(right_arm.joint_limits, 300, seed=14))
+    few, many = right_arm.inverse(targets, swivel_samples=4), right_arm.inverse(targets, swivel_samples=32)
+    assert few.q.shape[-2] * 8 == many.q.shape[-2]
+    assert many.valid.sum() > 6 * few.valid.sum()
+    assert few.valid.any(-1).float().mean() >= 0.995
+
+
+def test_every_solution_is_distinct_and_the_batch_shape_is_kept(right_arm):
+    targets = right_arm.forward(random_configurations(right_arm.joint_limits, 12, seed=15)).reshape(3, 4, 4, 4)
+    solution = right_arm.inverse(targets)
+    assert solution.q.shape[:2] == (3, 4) and solution.valid.shape == solution.q.shape[:-1]
+    single = right_arm.inverse(targets[1, 2])
+    torch.testing.assert_close(single.q, solution.q[1, 2])
+
+
+def test_unreachable_targets_have_no_solution(right_arm):
+    reach = right_arm.upper_arm + right_arm.forearm + right_arm.hand
+    far = make_transform(torch.eye(3, dtype=torch.float64), torch.tensor([reach + 0.05, 0.0, 0.0]).double())
+    # Palm at the shoulder: the elbow cannot fold past 150 degrees.
+    near = make_transform(torch.eye(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64))
+    # Reachable position, but with the palm facing straight away from the wrist (beyond wrist limits).
+    q = torch.tensor([math.pi / 2, 0, 0, 0, 0, 0, 0], dtype=torch.float64)
+    reached = right_arm.forward(q)
+    twisted = reached.clone()
+    twisted[:3, :3] = reached[:3, :3] @ rot_y(torch.tensor(math.pi, dtype=torch.float64))
+    twisted[:3, 3] = reached[:3, 3]
+    solution = right_arm.inverse(torch.stack((far, near, twisted)))
+    assert not solution.valid.any()
+
+
+def test_straight_arm_and_gimbal_lock_are_solved(right_arm):
+    # Elbow straight (its limit), and shoulder abduction at exactly 90 degrees (Y-X-Z gimbal lock).
+    q = torch.tensor(
+        [[0.3, 0.4, 0.2, 0.0, 0.1, 0.2, 0.1], [0.0, math.pi / 2, 0.0, 1.0, 0.0, 0.0, 0.0]], dtype=torch.float64
+    )
+    targets = right_arm.forward(q)
+    solution = right_arm.inverse(targets, swivel_samples=64)
+    assert solution.valid.any(-1).all()
+    assert_solutions_are_exact(right_arm, targets, solution)
+
+
+def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
+    generator = torch.Generator().manual_seed(16)
+    angles = (torch.rand(500, 3, generator=generator, dtype=torch.float64) - 0.5) * 2 * math.pi
+    angles[:50, 1] = math.pi / 2
+    angles[50:100, 1] = -math.pi / 2
+    R = rot_y(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_z(angles[:, 2])
+    for flip in (False, True):
+        a, b, c = other_branch(shoulder_euler(lambda i, j: R[:, i, j]), flip)
+        torch.testing.assert_close(rot_y(a) @ rot_x(b) @ rot_z(c), R, atol=1e-12, rtol=0)
+    R = rot_z(angles[100:, 0]) @ rot_x(angles[100:, 1]) @ rot_y(angles[100:, 2])
+    for flip in (False, True):
+        a, b, c = other_branch(wrist_euler(lambda i, j: R[:, i, j]), flip)
+        torch.testing.assert_close(rot_z(a) @ rot_x(b) @ rot_y(c), R, atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: torch.full((2, 4, 4), float("nan")), "NaN"),
+        (lambda: torch.eye(4)[:3], r"shape \[\.\.\., 4, 4\]"),
+        (lambda: torch.diag(torch.tensor([1.1, 1.0, 1.0, 1.0])), "not orthonormal"),
+        (lambda: torch.diag(torch.tensor([1.0, 1.0, 1.0, 2.0])), "bottom row"),
+        (lambda: torch.diag(torch.tensor([1.0, 1.0, -1.0, 1.0])), "reflection"),
+        (lambda: torch.eye(4, dtype=torch.int64), "floating-point"),
+        (lambda: [[1, 0, 0, 0]] * 4, "torch.Tensor"),
+    ],
+)
+def test_bad_targets_are_rejected_with_the_problem_named(right_arm, make, message):
+    with pytest.raises(PoseError, match=message):
+        right_arm.inverse(make())
+
+
+def test_bad_arguments_are_rejected(right_arm):
+    with pytest.raises(ValueError, match="swivel_samples"):
+        right_arm.inverse(torch.eye(4), swivel_samples=0)
+    with pytest.raises(ValueError, match="side"):
+        HumanArm(side="middle")
+    with pytest.raises(ValueError, match="stature"):
+        HumanArm(stature=float("nan"))
+    with pytest.raises(ValueError, match="rest"):
+        HumanArm(rest=torch.zeros(6))
+    with pytest.raises(PoseError, match="NaN"):
+        right_arm.forward(torch.full((7,), float("nan")))
+    with pytest.raises(PoseError, match=r"\[\.\.\., 7\]"):
+        right_arm.forward(torch.zeros(6))
