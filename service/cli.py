@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from enum import Enum
+from enum import StrEnum
 from typing import Annotated
 
 import typer
@@ -11,12 +11,12 @@ import typer
 app = typer.Typer(help="Robot-to-human handover planning.", no_args_is_help=True, add_completion=False)
 
 
-class Side(str, Enum):
+class Side(StrEnum):
     right = "right"
     left = "left"
 
 
-class Model(str, Enum):
+class Model(StrEnum):
     human = "human"
     pr2 = "pr2"
 
