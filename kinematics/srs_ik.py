@@ -131,8 +131,10 @@ def other_branch(
     """The second Euler triple of the same rotation, (e0 + pi, pi - e1, e2 + pi), where `flip`; valid for both
     sequences here (Ry(pi) Rx(pi - b) Rz(pi) = Rz(pi) Rx(pi - b) Ry(pi) = Rx(b))."""
     e0, e1, e2 = angles
-    flip = torch.as_tensor(flip)
-    return torch.where(flip, e0 + math.pi, e0), torch.where(flip, math.pi - e1, e1), torch.where(flip, e2 + math.pi, e2)
+    if isinstance(flip, bool):
+        return (e0 + math.pi, math.pi - e1, e2 + math.pi) if flip else angles
+    shift = flip.to(e0.dtype) * math.pi
+    return e0 + shift, torch.addcmul(shift, 1.0 - shift * (2.0 / math.pi), e1), e2 + shift
 
 
 # Sinusoids whose roots are where a joint angle meets a limit: (angle's sine-like entry, cosine-like entry),
@@ -194,13 +196,48 @@ def _entries(coefficients: torch.Tensor, sin: torch.Tensor, cos: torch.Tensor) -
 
 def _possible_branches(euler_limits: torch.Tensor) -> list[bool]:
     """Which Euler branches (False: cos(middle angle) >= 0, True: the other) the middle joint's limits allow."""
+    return [flip for flip in (False, True) if _middle_sine_intervals(*euler_limits[1].tolist(), flip)]
+
+
+def _middle_sine_intervals(low: float, high: float, flip: bool) -> list[tuple[float, float]]:
+    """Intervals of sin(e) for which the middle Euler angle e of a branch lies in [low, high] (mod 2pi).
+
+    On the first branch e = asin(s) in [-pi/2, pi/2]; on the other e = pi - asin(s) in [pi/2, 3pi/2].
+    """
+    branch_low, branch_high = (math.pi / 2, 3 * math.pi / 2) if flip else (-math.pi / 2, math.pi / 2)
+    intervals = []
+    for turns in (-2, -1, 0, 1, 2):
+        a, b = max(low + turns * TWO_PI, branch_low), min(high + turns * TWO_PI, branch_high)
+        if a <= b:
+            intervals.append((math.sin(b), math.sin(a)) if flip else (math.sin(a), math.sin(b)))
+    return intervals
+
+
+def _group_feasible(values: torch.Tensor, euler_limits: torch.Tensor, flip: bool) -> torch.Tensor:
+    """Whether a joint group's Euler angles on one branch are within their limits, from the values [B, 6, P]
+    of its limit sinusoids (rows: angle 0 low, high, angle 1 low, high, angle 2 low, high).
+
+    For an angle e = atan2(y, x) the sinusoid of limit l is `x sin l - y cos l`, which is sigma |v| sin(l - e)
+    with sigma = -1 on the flipped branch: e is past `low` where sigma g_low <= 0 and short of `high` where
+    sigma g_high >= 0, both needed for a range up to pi wide, either for a wider one. The middle angle is
+    tested on its sine, `g_low + sin(low)`.
+    """
+    sigma = -1.0 if flip else 1.0
+    feasible = None
+    for angle in (0, 2):
+        low, high = euler_limits[angle].tolist()
+        past_low = sigma * values[:, 2 * angle] <= 0
+        short_of_high = sigma * values[:, 2 * angle + 1] >= 0
+        inside = (past_low & short_of_high) if high - low <= math.pi else (past_low | short_of_high)
+        feasible = inside if feasible is None else feasible & inside
     low, high = euler_limits[1].tolist()
-    branches = []
-    if high >= -math.pi / 2 and low <= math.pi / 2:
-        branches.append(False)
-    if low < -math.pi / 2 or high > math.pi / 2:
-        branches.append(True)
-    return branches
+    sine = values[:, 2] + math.sin(low)
+    middle = None
+    for a, b in _middle_sine_intervals(low, high, flip):
+        inside = (sine >= a) & (sine <= b)
+        middle = inside if middle is None else middle | inside
+    assert feasible is not None and middle is not None
+    return feasible & middle
 
 
 def _joints(
@@ -268,13 +305,12 @@ def solve(
     ends = torch.cat((starts[:, 1:], torch.full((B, 1), TWO_PI, dtype=dtype)), -1)
     lengths = ends - starts
     middles = (starts + ends) / 2.0
-    sin, cos = middles.sin(), middles.cos()
+    basis = torch.stack((middles.sin(), middles.cos(), torch.ones_like(middles)), -1)  # [B, M, 3]
+    values = sinusoids @ basis.transpose(-1, -2)  # [B, 12, M]
     shoulder_branches = _possible_branches(shoulder_limits)
     wrist_branches = _possible_branches(wrist_limits)
-    shoulder_mid = shoulder_euler(_entries(shoulder_coefficients, sin, cos))
-    wrist_mid = wrist_euler(_entries(wrist_coefficients, sin, cos))
-    shoulder_ok = [_joints(other_branch(shoulder_mid, f), SHOULDER, geometry, tolerance)[1] for f in shoulder_branches]
-    wrist_ok = [_joints(other_branch(wrist_mid, f), WRIST, geometry, tolerance)[1] for f in wrist_branches]
+    shoulder_ok = [_group_feasible(values[:, :6], shoulder_limits, flip) for flip in shoulder_branches]
+    wrist_ok = [_group_feasible(values[:, 6:], wrist_limits, flip) for flip in wrist_branches]
     combos = [(i, j) for i in range(len(shoulder_branches)) for j in range(len(wrist_branches))]
     feasible = torch.stack([shoulder_ok[i] & wrist_ok[j] for i, j in combos], 1)  # [B, C, M]
     feasible &= elbow_ok[:, None, None] & (lengths > 0).unsqueeze(1)

@@ -1,0 +1,111 @@
+"""Human-arm IK throughput: the closed form beside pytorch-kinematics' PseudoInverseIK on the same targets.
+
+Each (solver, batch size) runs in a fresh process so that its peak RSS is its own. Prints one JSON document.
+
+    .venv/bin/python benchmarks/ik_throughput.py [--sizes 1 1000 100000] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import platform
+import resource
+import statistics
+import time
+
+import torch
+
+
+def _measure(solver: str, size: int, repeats: int, queue) -> None:
+    from kinematics import HumanArm, solve_numeric
+
+    arm = HumanArm()
+    generator = torch.Generator().manual_seed(size)
+    limits = arm.joint_limits
+    q = limits[:, 0] + torch.rand(size, 7, generator=generator, dtype=torch.float64) * (limits[:, 1] - limits[:, 0])
+    targets = arm.forward(q)
+    if solver == "closed_form_float32":
+        targets = targets.float()
+
+        def run():
+            return arm.inverse(targets, swivel_samples=16)
+    elif solver == "closed_form_float64":
+
+        def run():
+            return arm.inverse(targets, swivel_samples=16)
+    else:
+
+        def run():
+            return solve_numeric(arm, targets, seed=0, retries=10, early_stop=True)
+
+    run_small = arm.inverse if solver.startswith("closed") else None
+    if run_small is not None:
+        run_small(targets[:1])  # first-call set-up outside the timing
+    baseline_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    seconds, solution = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        solution = run()
+        seconds.append(time.perf_counter() - start)
+    assert solution is not None
+    median = statistics.median(seconds)
+    queue.put(
+        {
+            "solver": solver,
+            "targets": size,
+            "repeats": repeats,
+            "median_s": median,
+            "targets_per_s": size / median,
+            "solutions_per_s": float(solution.valid.sum()) / median,
+            "success_rate": float(solution.valid.any(-1).float().mean()),
+            "solutions_per_target": float(solution.valid.sum()) / size,
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "peak_rss_increase_mb": (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - baseline_rss) / 1024,
+        }
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 1000, 100_000])
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per closed-form case (median)")
+    parser.add_argument("--numeric-repeats", type=int, default=1, help="timed runs per numeric case")
+    args = parser.parse_args()
+    context = multiprocessing.get_context("spawn")
+    rows = []
+    for size in args.sizes:
+        for solver in ("closed_form_float32", "closed_form_float64", "pytorch_kinematics_pseudo_inverse"):
+            repeats = args.repeats if solver.startswith("closed") else args.numeric_repeats
+            if size == 1:
+                repeats = max(repeats, 20)
+            queue = context.Queue()
+            process = context.Process(target=_measure, args=(solver, size, repeats, queue))
+            process.start()
+            rows.append(queue.get())
+            process.join()
+    for size in args.sizes:
+        by_solver = {row["solver"]: row for row in rows if row["targets"] == size}
+        numeric = by_solver["pytorch_kinematics_pseudo_inverse"]["targets_per_s"]
+        for row in by_solver.values():
+            row["speedup_vs_numeric"] = row["targets_per_s"] / numeric
+    print(
+        json.dumps(
+            {
+                "benchmark": "human_ik_throughput",
+                "machine": {
+                    "cpu_threads": torch.get_num_threads(),
+                    "torch": torch.__version__,
+                    "python": platform.python_version(),
+                },
+                "settings": {"swivel_samples": 16, "numeric_retries": 10, "numeric_dtype": "float64"},
+                "results": rows,
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
