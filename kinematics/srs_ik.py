@@ -196,7 +196,8 @@ def _entries(coefficients: torch.Tensor, sin: torch.Tensor, cos: torch.Tensor) -
 
 def _possible_branches(euler_limits: torch.Tensor) -> list[bool]:
     """Which Euler branches (False: cos(middle angle) >= 0, True: the other) the middle joint's limits allow."""
-    return [flip for flip in (False, True) if _middle_sine_intervals(*euler_limits[1].tolist(), flip)]
+    low, high = euler_limits[1].tolist()
+    return [flip for flip in (False, True) if _middle_sine_intervals(low, high, flip)]
 
 
 def _middle_sine_intervals(low: float, high: float, flip: bool) -> list[tuple[float, float]]:
