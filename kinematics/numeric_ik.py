@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 POSITION_TOLERANCE = 1e-4  # metres
 ROTATION_TOLERANCE = 1e-3  # radians
 DUPLICATE_TOLERANCE = 1e-3  # radians, largest joint difference of two solutions merged into one
+CHUNK = 2048  # targets per solver call: memory stays bounded (the library holds targets x retries x dof x 6)
 
 
 @dataclass
@@ -51,16 +52,25 @@ def solve_numeric(
         raise ValueError(f"retries: expected a positive integer, got {retries!r}")
     batch = root_T_tip.shape[:-2]
     targets = root_T_tip.reshape(-1, 4, 4)
-    dtype = targets.dtype
-    chain = arm.chain(dtype)
-    limits = arm.sampling_limits.to(dtype)
     generator = torch.Generator().manual_seed(seed)
-    starts = torch.rand(retries, arm.dof, generator=generator, dtype=dtype)
+    limits = arm.sampling_limits.to(targets.dtype)
+    starts = torch.rand(retries, arm.dof, generator=generator, dtype=targets.dtype)
     starts = limits[:, 0] + starts * (limits[:, 1] - limits[:, 0])
+    parts = [_solve_chunk(arm, chunk, starts, max_iterations, early_stop) for chunk in targets.split(CHUNK)]
+    q = torch.cat([part[0] for part in parts])
+    valid = torch.cat([part[1] for part in parts])
+    return NumericIKSolution(q=q.reshape(*batch, retries, arm.dof), valid=valid.reshape(*batch, retries))
+
+
+def _solve_chunk(
+    arm: SerialArm, targets: torch.Tensor, starts: torch.Tensor, max_iterations: int, early_stop: bool
+) -> tuple[torch.Tensor, torch.Tensor]:
+    dtype = targets.dtype
+    retries = starts.shape[0]
     solver = pk.PseudoInverseIK(
-        chain,
+        arm.chain(dtype),
         retry_configs=starts,
-        joint_limits=limits,
+        joint_limits=arm.sampling_limits.to(dtype),
         pos_tolerance=POSITION_TOLERANCE / 2,
         rot_tolerance=ROTATION_TOLERANCE / 2,
         max_iterations=max_iterations,
@@ -86,5 +96,4 @@ def solve_numeric(
     close = difference.abs().amax(-1) <= DUPLICATE_TOLERANCE  # [B, i, j]
     earlier = torch.ones(retries, retries, dtype=torch.bool).tril(-1)  # j < i
     duplicate = (close & earlier & valid[:, None, :]).any(-1)
-    valid &= ~duplicate
-    return NumericIKSolution(q=q.reshape(*batch, retries, arm.dof), valid=valid.reshape(*batch, retries))
+    return q, valid & ~duplicate
