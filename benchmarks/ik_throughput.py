@@ -18,6 +18,22 @@ import time
 import torch
 
 
+def _peak_rss() -> int:
+    """Peak resident set size of this process in KiB (VmHWM, which `_reset_peak_rss` can reset)."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def _reset_peak_rss() -> int:
+    """Reset the peak RSS to the current RSS (Linux clear_refs 5) so the solver's own peak is measured."""
+    with open("/proc/self/clear_refs", "w") as clear:
+        clear.write("5")
+    return _peak_rss()
+
+
 def _measure(solver: str, size: int, repeats: int, queue) -> None:
     from kinematics import HumanArm, solve_numeric
 
@@ -43,7 +59,7 @@ def _measure(solver: str, size: int, repeats: int, queue) -> None:
     run_small = arm.inverse if solver.startswith("closed") else None
     if run_small is not None:
         run_small(targets[:1])  # first-call set-up outside the timing
-    baseline_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    baseline_rss = _reset_peak_rss()
     seconds, solution = [], None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -61,8 +77,9 @@ def _measure(solver: str, size: int, repeats: int, queue) -> None:
             "solutions_per_s": float(solution.valid.sum()) / median,
             "success_rate": float(solution.valid.any(-1).float().mean()),
             "solutions_per_target": float(solution.valid.sum()) / size,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "peak_rss_increase_mb": (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - baseline_rss) / 1024,
+            "rss_before_mb": baseline_rss / 1024,
+            "peak_rss_mb": _peak_rss() / 1024,
+            "peak_rss_increase_mb": (_peak_rss() - baseline_rss) / 1024,
         }
     )
 
