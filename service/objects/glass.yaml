@@ -1,0 +1,45 @@
+# A drinking glass: 7 cm across, 13 cm tall. Frames and conventions as in mug.yaml.
+name: glass
+description: Straight tumbler, 70 mm diameter, 130 mm tall.
+shapes:
+  - {type: cylinder, name: body, radius: 0.035, height: 0.13, pose: {position: {x: 0, y: 0, z: 0.065}}}
+human_grasps:
+  - name: side_thumb_up
+    T0_w: &body_middle [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.065], [0, 0, 0, 1]]
+    Tw_e: [[0, 0, -1, 0], [1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 0, 1]]
+    Bw: &along_body_any_yaw [[0, 0], [0, 0], [-0.035, 0.035], [0, 0], [0, 0], [-3.14159265, 3.14159265]]
+  - name: side_thumb_down
+    T0_w: *body_middle
+    Tw_e: [[0, 0, -1, 0], [-1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
+    Bw: *along_body_any_yaw
+  - name: top
+    T0_w: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.13], [0, 0, 0, 1]]
+    Tw_e: [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]]
+    Bw: &any_yaw [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0], [-3.14159265, 3.14159265]]
+  - name: bottom
+    T0_w: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    Tw_e: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.038], [0, 0, 0, 1]]
+    Bw: *any_yaw
+  - name: rim
+    T0_w: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.12], [0, 0, 0, 1]]
+    Tw_e: [[0, 0, -1, 0.035], [0, -1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]]
+    Bw: *any_yaw
+robot_grasps:
+  - name: robot_side
+    T0_w: *body_middle
+    Tw_e: [[-1, 0, 0, 0], [0, 1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]]
+    Bw: *along_body_any_yaw
+  - name: robot_rim
+    T0_w: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.12], [0, 0, 0, 1]]
+    Tw_e: [[0, 1, 0, 0.035], [0, 0, -1, 0], [-1, 0, 0, 0], [0, 0, 0, 1]]
+    Bw: *any_yaw
+goals:
+  - {name: shelf_right_upright, description: upright on a shelf to the right, pose: {position: {x: 0.3, y: -0.45, z: 1.2}}}
+  - {name: table_front_upright, description: upright on a table in front, pose: {position: {x: 0.4, y: -0.15, z: 0.95}}}
+  - name: rack_front_upside_down
+    description: upside down on a drying rack in front
+    pose: {position: {x: 0.4, y: -0.25, z: 1.1}, orientation: {x: 1, y: 0, z: 0, w: 0}}
+  - name: counter_left_on_side
+    description: on its side on a counter to the left
+    pose: {position: {x: 0.35, y: 0.1, z: 1.05}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
+  - {name: high_shelf_upright, description: upright on a high shelf, pose: {position: {x: 0.3, y: -0.2, z: 1.55}}}
