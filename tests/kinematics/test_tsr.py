@@ -96,9 +96,9 @@ def test_dicts_of_the_tsr_library_round_trip_through_json_and_yaml():
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"Bw": [[0.1, 0.0]] + BW[1:]}, r"row 0 \(x\) has min 0.1 above max 0.0"),
+        ({"Bw": [[0.1, 0.0], *BW[1:]]}, r"row 0 \(x\) has min 0.1 above max 0.0"),
         ({"Bw": BW[:5]}, r"Bw: expected shape \[6, 2\]"),
-        ({"Bw": [[0, float("nan")]] + BW[1:]}, "not finite"),
+        ({"Bw": [[0, float("nan")], *BW[1:]]}, "not finite"),
         ({"T0_w": (T0_W * 2).tolist()}, "T0_w"),
         ({"Tw_e": [[float("nan")] * 4] * 4}, "Tw_e: NaN"),
         ({"colour": "red"}, r"unknown field\(s\) \['colour'\]"),
