@@ -44,8 +44,9 @@ def solve_numeric(
 ) -> NumericIKSolution:
     """Solve tip poses [..., 4, 4] in the arm's root frame from `retries` seeded random starts.
 
-    `early_stop` stops a target once one start has converged (fast; usually one solution per target); without
-    it every start runs until it stops improving, giving more distinct solutions.
+    `early_stop` stops iterating once every target has a converged start or stopped improving (fast); without it
+    every start runs all `max_iterations`, which gives more distinct solutions and makes each target's result
+    independent of the other targets in the batch (the library stops the whole batch at once).
     """
     check_transforms(root_T_tip, "root_T_tip")
     if not isinstance(retries, int) or retries < 1:
@@ -75,7 +76,7 @@ def _solve_chunk(
         rot_tolerance=ROTATION_TOLERANCE / 2,
         max_iterations=max_iterations,
         early_stopping_any_converged=early_stop,
-        early_stopping_no_improvement="all",
+        early_stopping_no_improvement="all" if early_stop else None,
         enforce_joint_limits=False,
         clamp_to_limits=True,
     )

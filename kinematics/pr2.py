@@ -48,7 +48,13 @@ class PR2Arm(SerialArm):
             JointSpec("r_gripper_tool_joint", parent, "r_gripper_tool_frame", "fixed", xyz=(TOOL_OFFSET, 0.0, 0.0))
         )
         super().__init__(emit_urdf("pr2_right_arm", "base_link", specs), "r_gripper_tool_frame", "base_link")
+        # The pan axis and the farthest the tool gets from it (every link offset after the pan, stretched out).
+        pan_xyz = [a + b for a, b in zip((x, y, z + torso), SHOULDER_XYZ, strict=True)]
+        self.pan_position = torch.tensor(pan_xyz, dtype=torch.float64)
+        self.reach = sum(abs(xyz[0]) for _, _, xyz, _, _, _ in RIGHT_ARM[1:]) + TOOL_OFFSET
 
-    def inverse(self, base_T_tool: torch.Tensor, seed: int = 0, retries: int = 10) -> NumericIKSolution:
+    def inverse(
+        self, base_T_tool: torch.Tensor, seed: int = 0, retries: int = 10, early_stop: bool = True
+    ) -> NumericIKSolution:
         """Numeric IK of tool poses [..., 4, 4] in `base_link`: q [..., N, 7], valid [..., N] (N = retries)."""
-        return solve_numeric(self, base_T_tool, seed=seed, retries=retries)
+        return solve_numeric(self, base_T_tool, seed=seed, retries=retries, early_stop=early_stop)

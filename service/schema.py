@@ -166,3 +166,214 @@ class ObjectSpec(Strict):
         if len(set(goals)) != len(goals):
             raise ValueError(f"goal names must be unique, got {goals}")
         return self
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Planning requests
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Joints7 = Annotated[list[FiniteFloat], Field(min_length=7, max_length=7)]
+
+
+class PersonSpec(Strict):
+    """The person: stature (m), arm, and where they stand in `world` (heading in radians from +x)."""
+
+    stature: Annotated[float, Field(ge=0.5, le=2.5, allow_inf_nan=False)] = 1.75
+    side: Literal["right", "left"] = "right"
+    x: FiniteFloat = 0.0
+    y: FiniteFloat = 0.0
+    heading: FiniteFloat = 0.0
+
+
+class RobotSpec(Strict):
+    """The PR2's base in `world` (default across from the person, facing them) and its torso lift (m)."""
+
+    x: FiniteFloat = 1.1
+    y: FiniteFloat = 0.0
+    heading: FiniteFloat = math.pi
+    torso: Annotated[float, Field(ge=0.0, le=0.33, allow_inf_nan=False)] = 0.2
+
+
+class RegionSpec(Strict):
+    """Handover poses: points per axis (x forward, y left, z up) of the box in front of the person, times a
+    super-Fibonacci grid of `orientations` object orientations."""
+
+    counts: tuple[
+        Annotated[int, Field(ge=1, le=50)], Annotated[int, Field(ge=1, le=50)], Annotated[int, Field(ge=1, le=50)]
+    ] = (3, 3, 3)
+    orientations: Annotated[int, Field(ge=1, le=4096)] = 32
+
+
+class Resolution(Strict):
+    """Largest grid spacing over a TSR's bounds: metres for x y z, radians for roll pitch yaw."""
+
+    metres: Positive = 0.02
+    radians: Positive = math.pi / 8
+
+
+class WeightedDistanceCost(Strict):
+    """`sqrt(sum w (q - q*)^2)`; `rest` (radians) and `weights` default to the person's arm model."""
+
+    type: Literal["weighted_distance"] = "weighted_distance"
+    rest: Joints7 | None = None
+    weights: Annotated[list[NonNegative], Field(min_length=7, max_length=7)] | None = None
+
+
+class RulaCost(Strict):
+    """A RULA-style joint-angle score (see `service.costs.RulaScore`)."""
+
+    type: Literal["rula"] = "rula"
+
+
+CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type")]
+
+
+class CostThresholds(Strict):
+    """Costs below `great` are great choices, from `great` to `bad` OK, above `bad` bad (the paper's Fig. 2)."""
+
+    great: NonNegative = 0.6
+    bad: NonNegative = 1.2
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CostThresholds:
+        if self.great > self.bad:
+            raise ValueError(f"great ({self.great}) must not exceed bad ({self.bad})")
+        return self
+
+
+class ProblemSpec(Strict):
+    """What every request carries: the object (a built-in name or a full spec), goals (built-in goal names of
+    that object or `world_T_object` poses; none, one or several alternatives), the person's model and the
+    discretisation."""
+
+    object: Annotated[str, Field(min_length=1)] | ObjectSpec
+    goals: list[Annotated[str, Field(min_length=1)] | Pose] = []
+    rationality: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = 10.0
+    regrasp_penalty: NonNegative = 3.0
+    cost: CostSpec = WeightedDistanceCost()
+    person: PersonSpec = PersonSpec()
+    robot: RobotSpec = RobotSpec()
+    human_resolution: Resolution = Resolution()
+    robot_resolution: Resolution = Resolution()
+    swivel_samples: Annotated[int, Field(ge=1, le=256)] = 16
+    clearance: NonNegative = 0.01
+    thresholds: CostThresholds = CostThresholds()
+    seed: int = 0
+
+
+class PlanRequest(ProblemSpec):
+    """Rank every candidate (robot grasp x handover pose) by `metric` and return the `top_k` the PR2 reaches."""
+
+    metric: Literal["expected", "average", "feasibility"] = "expected"
+    region: RegionSpec = RegionSpec()
+    top_k: Annotated[int, Field(ge=1, le=100)] = 5
+
+
+class EvaluateRequest(ProblemSpec):
+    """Evaluate one candidate in full: the object at `world_T_object`, held by the PR2 at `object_T_tool`."""
+
+    world_T_object: Pose
+    object_T_tool: Pose
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Planning results
+
+
+class Configuration(Strict):
+    """One arm configuration of the person: with `grasp` (TSR name) and `grasp_index` (in the discretised set),
+    joint values `q` (radians, the arm's joint order), cost, and probability (at the handover: P(q); at a goal:
+    P(q | grasp), normalised within the grasp)."""
+
+    grasp: str
+    grasp_index: int
+    q: list[float]
+    cost: float
+    probability: float
+    goal_index: int | None = None
+
+
+class GraspChoice(Strict):
+    """A human grasp the robot leaves available, and what the model expects of it."""
+
+    grasp: str
+    grasp_index: int
+    probability: float
+    configurations: int
+    best_q: list[float]
+    best_cost: float
+    expected_handover_cost: float
+    expected_goal_cost: float | None
+    goal_configurations: int | None
+    regrasp: bool
+
+
+class CostHistogram(Strict):
+    """Costs of every configuration available at the handover: bin edges and counts, and the great / OK / bad
+    counts at the request's thresholds."""
+
+    edges: list[float]
+    counts: list[int]
+    great: int
+    ok: int
+    bad: int
+    thresholds: CostThresholds
+
+
+class Scores(Strict):
+    """The three metrics of a candidate (feasibility counts goal configurations when there are goals)."""
+
+    feasibility: float
+    average_cost: float
+    expected_cost: float
+
+
+class Plan(Strict):
+    """One candidate in detail: the robot's grasp and pose, a PR2 configuration, and the person's prospects."""
+
+    rank: int
+    robot_grasp: str
+    robot_grasp_index: int | None
+    object_T_tool: Pose
+    world_T_object: Pose
+    world_T_tool: Pose
+    robot_joint_names: list[str]
+    robot_q: list[float] | None
+    scores: Scores
+    expected_handover_cost: float
+    expected_goal_cost: float
+    expected_total_cost: float
+    grasp_distribution: list[GraspChoice]
+    most_probable: Configuration
+    riskiest: Configuration
+    histogram: CostHistogram
+
+
+class PlanResponse(Strict):
+    """The ranked plans and how the search went; `reason` says why when there are none."""
+
+    object: str
+    metric: str
+    plans: list[Plan]
+    human_grasps: int
+    robot_grasps: int
+    handover_poses: int
+    candidates: int
+    available_candidates: int
+    checked_for_reach: int
+    skipped_unreachable: int
+    reason: str | None = None
+    timings_s: dict[str, float]
+
+
+class EvaluateResponse(Strict):
+    """One candidate in full: its plan summary (`robot_q` null if the PR2 cannot reach it), every configuration
+    available at the handover with P(q), and every goal configuration of each available grasp with P(q | g)."""
+
+    object: str
+    plan: Plan | None
+    reason: str | None = None
+    handover_configurations: list[Configuration]
+    goal_configurations: list[Configuration]
+    regrasp_penalty: float

@@ -1,0 +1,46 @@
+"""Ergonomic costs of human arm configurations: any callable `q [..., 7] -> cost [...]` plugs into the planner."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import torch
+
+
+class CostFunction(Protocol):
+    def __call__(self, q: torch.Tensor) -> torch.Tensor: ...
+
+
+@dataclass(frozen=True)
+class WeightedDistance:
+    """The paper's cost: `C(q) = sqrt(sum_i w_i (q_i - q*_i)^2)` from a rest configuration q* (radians)."""
+
+    rest: torch.Tensor
+    weights: torch.Tensor
+
+    def __call__(self, q: torch.Tensor) -> torch.Tensor:
+        rest, weights = self.rest.to(q.dtype), self.weights.to(q.dtype)
+        return ((q - rest).square() * weights).sum(-1).sqrt()
+
+
+@dataclass(frozen=True)
+class RulaScore:
+    """A RULA-style joint-angle score (McAtamney and Corlett 1993, arm and wrist only): upper arm 1-4 by
+    flexion band (+1 abducted past 20 degrees), lower arm 1-2 (outside 60-100 degrees of elbow flexion),
+    wrist 1-3 by flexion band (+1 deviated past 10 degrees), +1 for pronation or supination past 45 degrees.
+    Piecewise constant; the sum of the arm's scores, from 3 (neutral) to 12."""
+
+    def __call__(self, q: torch.Tensor) -> torch.Tensor:
+        deg = q * (180.0 / math.pi)
+        flexion, abduction, elbow = deg[..., 0], deg[..., 1], deg[..., 3]
+        pronation, wrist, deviation = deg[..., 4], deg[..., 5], deg[..., 6]
+        one = torch.ones_like(flexion)
+        upper = torch.where(flexion.abs() <= 20, one, 2 * one)
+        upper = torch.where(flexion > 45, 3 * one, upper)
+        upper = torch.where(flexion > 90, 4 * one, upper) + (abduction > 20).to(q.dtype)
+        lower = torch.where((elbow >= 60) & (elbow <= 100), one, 2 * one)
+        wrist_score = torch.where(wrist.abs() < 1, one, torch.where(wrist.abs() <= 15, 2 * one, 3 * one))
+        wrist_score = wrist_score + (deviation.abs() > 10).to(q.dtype) + (pronation.abs() > 45).to(q.dtype)
+        return upper + lower + wrist_score

@@ -1,0 +1,132 @@
+"""The person's choice model and the three metrics of a candidate, in the factorised form of DESIGN.md.
+
+Per (handover pose p, human grasp k) the IK solutions s reduce to `count`, `Z = sum_s exp(-lam (C - m_p))`,
+`E = sum_s exp(-lam (C - m_p)) C` and `S = sum_s C`, with a shift m_p (the least cost at pose p) that cancels
+in every ratio and keeps large lam from underflowing. A robot grasp r only masks human grasps: `A[k, r]` is 1
+where r leaves k free. Then, for all (p, r) at once:
+
+- feasibility: `count @ A` configurations at the handover, plus, with goals, the goal configurations of the
+  grasps that have one at the handover;
+- expected cost (paper eq. 3; with goals eq. 4): `(E + Z * Eg) @ A / (Z @ A)`, Eg[k] the grasp's expected goal
+  cost (Boltzmann within the grasp, over the configurations at all goals; the regrasp penalty where it has none);
+- average cost: the same with lam = 0, every available configuration equally likely.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+DTYPE = torch.float64  # reductions and metrics; IK runs in float32
+
+
+@dataclass
+class GraspStats:
+    """Sums over the IK solutions of each (..., grasp): shapes [..., K]; `shift` [...] is m in exp(-lam (C - m))."""
+
+    count: torch.Tensor
+    Z: torch.Tensor
+    E: torch.Tensor
+    S: torch.Tensor
+    shift: torch.Tensor
+
+
+def reduce_solutions(cost: torch.Tensor, valid: torch.Tensor, lam: float) -> GraspStats:
+    """Reduce costs [..., K, N] of solutions (valid [..., K, N]) over N, sharing one shift per leading index."""
+    cost = cost.to(DTYPE)
+    masked = torch.where(valid, cost, torch.inf)
+    shift = masked.flatten(-2).amin(-1)
+    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    weight = torch.where(valid, torch.exp(-lam * (cost - shift[..., None, None])), torch.zeros_like(cost))
+    zero_cost = torch.where(valid, cost, torch.zeros_like(cost))
+    return GraspStats(
+        count=valid.sum(-1).to(DTYPE),
+        Z=weight.sum(-1),
+        E=(weight * zero_cost).sum(-1),
+        S=zero_cost.sum(-1),
+        shift=shift,
+    )
+
+
+@dataclass
+class GoalCosts:
+    """Per human grasp [K]: configurations at the goals, expected goal cost (lam) and mean goal cost (lam = 0),
+    the regrasp penalty standing in for both where the grasp has no configuration at any goal."""
+
+    count: torch.Tensor
+    expected: torch.Tensor
+    average: torch.Tensor
+
+
+def goal_costs(cost: torch.Tensor, valid: torch.Tensor, lam: float, regrasp_penalty: float) -> GoalCosts:
+    """From costs [K, G, N] of the goal IK solutions of each grasp at each goal (valid [K, G, N])."""
+    K = cost.shape[0]
+    stats = reduce_solutions(cost.reshape(K, 1, -1), valid.reshape(K, 1, -1), lam)  # pooled over goals
+    count, Z, E, S = (t[:, 0] for t in (stats.count, stats.Z, stats.E, stats.S))
+    has = count > 0
+    penalty = torch.full_like(count, regrasp_penalty)
+    return GoalCosts(
+        count=count,
+        expected=torch.where(has, E / torch.where(has, Z, 1.0), penalty),
+        average=torch.where(has, S / torch.where(has, count, 1.0), penalty),
+    )
+
+
+@dataclass
+class CandidateMetrics:
+    """All metrics [P, R] of handover pose p with robot grasp r; NaN where no configuration is available."""
+
+    feasibility: torch.Tensor
+    average: torch.Tensor
+    expected: torch.Tensor
+    expected_handover: torch.Tensor
+    expected_goal: torch.Tensor
+    available: torch.Tensor
+
+
+def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | None) -> CandidateMetrics:
+    """Metrics of every (p, r) from handover stats [P, K] and the free-grasp matrix A [K, R]."""
+    A = free.to(DTYPE)
+    count = hand.count @ A
+    Z = hand.Z @ A
+    available = count > 0
+    denominator = torch.where(available, Z, 1.0)
+    expected_handover = (hand.E @ A) / denominator
+    average_handover = (hand.S @ A) / torch.where(available, count, 1.0)
+    feasibility = count
+    if goals is None:
+        expected_goal = torch.zeros_like(expected_handover)
+        average = average_handover
+    else:
+        expected_goal = ((hand.Z * goals.expected) @ A) / denominator
+        average = average_handover + ((hand.count * goals.average) @ A) / torch.where(available, count, 1.0)
+        feasibility = count + ((hand.count > 0).to(DTYPE) * goals.count) @ A
+    nan = torch.full_like(count, torch.nan)
+
+    def masked(value: torch.Tensor) -> torch.Tensor:
+        return torch.where(available, value, nan)
+
+    return CandidateMetrics(
+        feasibility=feasibility,
+        average=masked(average),
+        expected=masked(expected_handover + expected_goal),
+        expected_handover=masked(expected_handover),
+        expected_goal=masked(expected_goal),
+        available=available,
+    )
+
+
+METRICS = ("expected", "average", "feasibility")
+
+
+def ranking(metrics: CandidateMetrics, metric: str) -> torch.Tensor:
+    """Flat indices p * R + r of the available candidates, best first (ties keep index order)."""
+    if metric not in METRICS:
+        raise ValueError(f"metric: expected one of {METRICS}, got {metric!r}")
+    score = getattr(metrics, metric).flatten()
+    if metric == "feasibility":
+        score = -score
+    keep = metrics.available.flatten().nonzero().squeeze(-1)
+    order = torch.sort(score[keep], stable=True).indices
+    return keep[order]
