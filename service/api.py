@@ -6,7 +6,8 @@ import torch
 
 from service.costs import CostFunction, RulaScore, WeightedDistance
 from service.objects import HandoverObject, builtin_object, pose_to_matrix
-from service.planner import PlanningError, Problem, evaluate, plan
+from service.grasps import discretise
+from service.planner import PlanningError, PlanningTimeout, Problem, evaluate, plan
 from service.scene import HandoverRegion, Person, RobotPlacement
 from service.schema import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse, ProblemSpec, RulaCost
 
@@ -70,10 +71,27 @@ def build_problem(spec: ProblemSpec) -> Problem:
     )
 
 
-def run_plan(request: PlanRequest) -> PlanResponse:
+def plan_size(request: PlanRequest) -> dict[str, int]:
+    """How big a plan request's search is (cheap: discretises the TSRs, solves nothing), for admission limits."""
+    obj = resolve_object(request)
+    human = len(discretise(obj.human_tsrs, (request.human_resolution.metres, request.human_resolution.radians)))
+    robot = len(discretise(obj.robot_tsrs, (request.robot_resolution.metres, request.robot_resolution.radians)))
+    nx, ny, nz = request.region.counts
+    poses = nx * ny * nz * request.region.orientations
+    return {
+        "human_grasps": human,
+        "robot_grasps": robot,
+        "handover_poses": poses,
+        "candidates": poses * robot,
+        "human_ik_targets": poses * human + human * len(request.goals),
+    }
+
+
+def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanResponse:
+    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeout is raised."""
     problem = build_problem(request)
     region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
-    return plan(problem, metric=request.metric, region=region, top_k=request.top_k)
+    return plan(problem, metric=request.metric, region=region, top_k=request.top_k, deadline=deadline)
 
 
 def run_evaluate(request: EvaluateRequest) -> EvaluateResponse:
@@ -81,4 +99,4 @@ def run_evaluate(request: EvaluateRequest) -> EvaluateResponse:
     return evaluate(problem, pose_to_matrix(request.world_T_object), pose_to_matrix(request.object_T_tool))
 
 
-__all__ = ["PlanningError", "RequestError", "build_problem", "run_evaluate", "run_plan"]
+__all__ = ["PlanningError", "PlanningTimeout", "RequestError", "build_problem", "plan_size", "run_evaluate", "run_plan"]

@@ -47,6 +47,15 @@ class PlanningError(ValueError):
     """A request the planner cannot answer (the message says why)."""
 
 
+class PlanningTimeout(RuntimeError):
+    """The plan ran past its deadline (checked between batches of work)."""
+
+
+def _check(deadline: float | None, stage: str) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise PlanningTimeout(f"the plan exceeded its time budget while {stage}")
+
+
 @dataclass(frozen=True)
 class Problem:
     """Everything a plan depends on. `goals` [G, 4, 4] are `world_T_object` alternatives (G may be 0)."""
@@ -130,13 +139,14 @@ def solve_goals(problem: Problem, grasps: Grasps) -> GoalSolutions | None:
 
 
 def score_candidates(
-    problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None
+    problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
 ) -> CandidateMetrics:
     """Metrics [P, R] of every handover pose with every robot grasp: human IK in chunks of poses."""
     K = len(grasps.human)
     chunk = max(1, IK_TARGETS_PER_CHUNK // max(K, 1))
     parts = []
     for pose_chunk in poses.split(chunk):
+        _check(deadline, "scoring candidates")
         solutions = solve_person(problem, pose_chunk, grasps.human.object_T_grasp)
         parts.append(reduce_solutions(solutions.cost, solutions.valid, problem.rationality))
     hand = type(parts[0])(*(torch.cat([getattr(p, f) for p in parts]) for f in ("count", "Z", "E", "S", "shift")))
@@ -177,7 +187,7 @@ def plan(
     goals = solve_goals(problem, grasps)
     timings["goal_ik"] = time.perf_counter() - mark
     mark = time.perf_counter()
-    metrics = score_candidates(problem, grasps, poses, goals)
+    metrics = score_candidates(problem, grasps, poses, goals, deadline)
     order = ranking(metrics, metric)
     timings["score"] = time.perf_counter() - mark
 
@@ -186,6 +196,7 @@ def plan(
     chosen: list[tuple[int, torch.Tensor]] = []
     checked = 0
     for batch in order.split(REACH_BATCH):
+        _check(deadline, "checking the PR2's reach")
         p, r = batch // R, batch % R
         ok, q = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
         for index, reachable, config in zip(batch.tolist(), ok.tolist(), q, strict=True):
