@@ -5,9 +5,9 @@ from __future__ import annotations
 import torch
 
 from service.costs import CostFunction, RulaScore, WeightedDistance
-from service.objects import HandoverObject, builtin_object, pose_to_matrix
 from service.grasps import discretise
-from service.planner import PlanningError, PlanningTimeout, Problem, evaluate, plan
+from service.objects import HandoverObject, builtin_object, pose_to_matrix
+from service.planner import PlanningError, PlanningTimeoutError, Problem, evaluate, plan
 from service.scene import HandoverRegion, Person, RobotPlacement
 from service.schema import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse, ProblemSpec, RulaCost
 
@@ -88,7 +88,7 @@ def plan_size(request: PlanRequest) -> dict[str, int]:
 
 
 def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanResponse:
-    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeout is raised."""
+    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeoutError is raised."""
     problem = build_problem(request)
     region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
     return plan(problem, metric=request.metric, region=region, top_k=request.top_k, deadline=deadline)
@@ -99,4 +99,12 @@ def run_evaluate(request: EvaluateRequest) -> EvaluateResponse:
     return evaluate(problem, pose_to_matrix(request.world_T_object), pose_to_matrix(request.object_T_tool))
 
 
-__all__ = ["PlanningError", "PlanningTimeout", "RequestError", "build_problem", "plan_size", "run_evaluate", "run_plan"]
+__all__ = [
+    "PlanningError",
+    "PlanningTimeoutError",
+    "RequestError",
+    "build_problem",
+    "plan_size",
+    "run_evaluate",
+    "run_plan",
+]

@@ -47,13 +47,13 @@ class PlanningError(ValueError):
     """A request the planner cannot answer (the message says why)."""
 
 
-class PlanningTimeout(RuntimeError):
+class PlanningTimeoutError(RuntimeError):
     """The plan ran past its deadline (checked between batches of work)."""
 
 
 def _check(deadline: float | None, stage: str) -> None:
     if deadline is not None and time.perf_counter() > deadline:
-        raise PlanningTimeout(f"the plan exceeded its time budget while {stage}")
+        raise PlanningTimeoutError(f"the plan exceeded its time budget while {stage}")
 
 
 @dataclass(frozen=True)
@@ -173,9 +173,16 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
 
 
 def plan(
-    problem: Problem, metric: str = "expected", region: HandoverRegion | None = None, top_k: int = 5
+    problem: Problem,
+    metric: str = "expected",
+    region: HandoverRegion | None = None,
+    top_k: int = 5,
+    deadline: float | None = None,
 ) -> PlanResponse:
-    """Rank every candidate by `metric`; return the best `top_k` that the PR2 reaches, in full detail."""
+    """Rank every candidate by `metric`; return the best `top_k` that the PR2 reaches, in full detail.
+
+    `deadline` (a `time.perf_counter()` value) raises PlanningTimeoutError once passed, between batches of work.
+    """
     region = region if region is not None else HandoverRegion()
     timings: dict[str, float] = {}
     start = time.perf_counter()
