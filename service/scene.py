@@ -58,9 +58,9 @@ class Person:
 
 @dataclass(frozen=True)
 class RobotPlacement:
-    """The PR2's base in `world` (default: 1.1 m in front of the person, facing them) and its torso lift."""
+    """The PR2's base in `world` (default: 1 m in front of the person, facing them) and its torso lift."""
 
-    x: float = 1.1
+    x: float = 1.0
     y: float = 0.0
     heading: float = math.pi
     torso: float = 0.2

@@ -189,7 +189,7 @@ class PersonSpec(Strict):
 class RobotSpec(Strict):
     """The PR2's base in `world` (default across from the person, facing them) and its torso lift (m)."""
 
-    x: FiniteFloat = 1.1
+    x: FiniteFloat = 1.0
     y: FiniteFloat = 0.0
     heading: FiniteFloat = math.pi
     torso: Annotated[float, Field(ge=0.0, le=0.33, allow_inf_nan=False)] = 0.2
@@ -377,3 +377,40 @@ class EvaluateResponse(Strict):
     handover_configurations: list[Configuration]
     goal_configurations: list[Configuration]
     regrasp_penalty: float
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Service
+
+
+class ErrorDetail(Strict):
+    """One problem with a request: `loc` is the JSON path of the offending field, first the part of the request
+    (`body`, `query`, `path`); `type` a short machine-readable kind (pydantic's, or the service's own)."""
+
+    loc: list[str | int]
+    msg: str
+    type: str
+
+
+class ErrorBody(Strict):
+    """The body of every error response of the HTTP service."""
+
+    detail: list[ErrorDetail]
+
+
+class ObjectSummary(Strict):
+    """A built-in object: its name, description and the names of its goals (both lists)."""
+
+    name: str
+    description: str
+    goals: list[str]
+
+
+class HealthStatus(Strict):
+    """The service is up; `running` and `waiting` count computations on and queued for its `workers`."""
+
+    status: Literal["ok"] = "ok"
+    version: str
+    workers: int
+    running: int
+    waiting: int

@@ -56,13 +56,13 @@ goals:
   - {name: shelf_right_upright, description: upright on a shelf to the right, pose: {position: {x: 0.3, y: -0.45, z: 1.2}}}
   - name: table_front_upright
     description: upright on a table in front, handle to the right
-    pose: {position: {x: 0.4, y: -0.15, z: 0.95}, orientation: {x: 0, y: 0, z: -0.70710678, w: 0.70710678}}
+    pose: {position: {x: 0.35, y: -0.2, z: 1.0}, orientation: {x: 0, y: 0, z: -0.70710678, w: 0.70710678}}
   - name: rack_front_upside_down
     description: upside down on a drying rack in front
     pose: {position: {x: 0.4, y: -0.25, z: 1.1}, orientation: {x: 1, y: 0, z: 0, w: 0}}
   - name: counter_left_on_side
     description: on its side on a counter to the left
-    pose: {position: {x: 0.35, y: 0.1, z: 1.05}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
+    pose: {position: {x: 0.35, y: 0.0, z: 1.1}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
   - {name: high_shelf_upright, description: upright on a high shelf, pose: {position: {x: 0.3, y: -0.2, z: 1.55}}}
 user_study_goals:
   - {name: us_upright_front, pose: {position: {x: 0.42, y: -0.2, z: 1.0}}}
@@ -75,7 +75,7 @@ user_study_goals:
   - name: us_upside_down_right
     pose: {position: {x: 0.25, y: -0.45, z: 1.15}, orientation: {x: 1, y: 0, z: 0, w: 0}}
   - name: us_upside_down_low
-    pose: {position: {x: 0.3, y: -0.3, z: 0.97}, orientation: {x: 1, y: 0, z: 0, w: 0}}
+    pose: {position: {x: 0.3, y: -0.3, z: 1.02}, orientation: {x: 1, y: 0, z: 0, w: 0}}
   - name: us_side_front
     pose: {position: {x: 0.4, y: -0.15, z: 1.1}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
   - name: us_side_right

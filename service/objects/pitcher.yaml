@@ -36,7 +36,7 @@ goals:
   - name: table_front_upright
     description: upright on a table in front, handle to the right
     pose: {position: {x: 0.35, y: -0.15, z: 0.97}, orientation: {x: 0, y: 0, z: -0.70710678, w: 0.70710678}}
-  - {name: counter_right_upright, description: upright on a counter to the right, pose: {position: {x: 0.3, y: -0.45, z: 1.0}}}
+  - {name: counter_right_upright, description: upright on a counter to the right, pose: {position: {x: 0.3, y: -0.4, z: 1.05}}}
   - name: fridge_shelf_handle_out
     description: upright on a fridge shelf, handle towards the person
     pose: {position: {x: 0.4, y: -0.25, z: 1.2}, orientation: {x: 0, y: 0, z: 1, w: 0}}
@@ -45,4 +45,4 @@ goals:
     pose: {position: {x: 0.4, y: -0.2, z: 1.15}, orientation: {x: -0.18301270, y: 0.18301270, z: -0.68301270, w: 0.68301270}}
   - name: shelf_left_upright
     description: upright on a shelf to the left
-    pose: {position: {x: 0.35, y: 0.05, z: 1.1}, orientation: {x: 0, y: 0, z: 0.70710678, w: 0.70710678}}
+    pose: {position: {x: 0.35, y: 0.0, z: 1.15}, orientation: {x: 0, y: 0, z: 0.70710678, w: 0.70710678}}

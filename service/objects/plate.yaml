@@ -29,14 +29,14 @@ robot_grasps:
     Tw_e: [[-1, 0, 0, 0.115], [0, 0, 1, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
     Bw: *any_yaw
 goals:
-  - {name: table_front_flat, description: flat on a table in front, pose: {position: {x: 0.4, y: -0.15, z: 0.9}}}
+  - {name: table_front_flat, description: flat on a table in front, pose: {position: {x: 0.35, y: -0.2, z: 0.97}}}
   - {name: shelf_right_flat, description: flat on a shelf to the right, pose: {position: {x: 0.3, y: -0.45, z: 1.15}}}
   - name: rack_front_vertical
     description: upright in a dish rack in front
-    pose: {position: {x: 0.4, y: -0.2, z: 1.0}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
+    pose: {position: {x: 0.35, y: -0.25, z: 1.1}, orientation: {x: 0.70710678, y: 0, z: 0, w: 0.70710678}}
   - name: cupboard_high_flat
     description: flat on a high cupboard shelf
     pose: {position: {x: 0.3, y: -0.2, z: 1.5}}
-  - name: drainer_left_vertical
-    description: upright in a drainer to the left
-    pose: {position: {x: 0.35, y: 0.05, z: 1.05}, orientation: {x: 0.5, y: 0.5, z: 0.5, w: 0.5}}
+  - name: drainer_front_facing_left
+    description: upright in a drainer in front, its face to the left
+    pose: {position: {x: 0.35, y: -0.1, z: 1.1}, orientation: {x: -0.70710678, y: 0, z: 0, w: 0.70710678}}
