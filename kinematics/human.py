@@ -16,7 +16,7 @@ import torch
 
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
-from kinematics.srs_ik import SRSGeometry, solve, swivel_angle
+from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, swivel_angle, within_reach
 from kinematics.urdf import JointSpec, emit_urdf
 
 # Segment lengths as fractions of stature (Drillis and Contini, tabled by Winter).
@@ -171,18 +171,21 @@ class HumanArm(SerialArm):
         batch = base_T_palm.shape[:-2]
         flat = base_T_palm.reshape(-1, 4, 4)
         base_T_hand = flat @ invert(self.hand_T_palm.to(flat.dtype))
-        # Chunks keep the intermediate tensors in cache: about 1.3x the throughput of one 1e5 batch here.
-        parts = [
-            solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
-            for chunk in base_T_hand.split(IK_CHUNK)
-        ]
-        n = parts[0].q.shape[1]
-
-        def joined(field: str, *tail: int) -> torch.Tensor:
-            return torch.cat([getattr(part, field) for part in parts]).reshape(*batch, n, *tail)
-
+        B, N = flat.shape[0], solutions_per_target(self.geometry, swivel_samples)
+        q = flat.new_zeros(B, N, 7)
+        valid = torch.zeros(B, N, dtype=torch.bool)
+        swivel, step = flat.new_zeros(B, N), flat.new_zeros(B, N)
+        # Only wrists within the elbow's reach are solved; chunks keep intermediates in cache (~1.3x faster).
+        reachable = within_reach(base_T_hand[:, :3, 3], self.geometry).nonzero().squeeze(-1)
+        for index in reachable.split(IK_CHUNK):
+            chunk = base_T_hand[index]
+            part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+            q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
         return HumanIKSolution(
-            q=joined("q", 7), valid=joined("valid"), swivel=joined("swivel"), swivel_step=joined("swivel_step")
+            q=q.reshape(*batch, N, 7),
+            valid=valid.reshape(*batch, N),
+            swivel=swivel.reshape(*batch, N),
+            swivel_step=step.reshape(*batch, N),
         )
 
     def swivel(self, q: torch.Tensor) -> torch.Tensor:

@@ -256,6 +256,21 @@ def _joints(
     return values, inside
 
 
+def solutions_per_target(geometry: SRSGeometry, swivel_samples: int) -> int:
+    """N of `solve`: the swivel samples times the shoulder and wrist branch pairs that the limits allow."""
+    shoulder = _possible_branches(geometry.euler_limits(SHOULDER))
+    wrist = _possible_branches(geometry.euler_limits(WRIST))
+    return swivel_samples * len(shoulder) * len(wrist)
+
+
+def within_reach(base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:
+    """Wrist positions [B, 3] whose distance the elbow can make (within its limits); the rest have no solution."""
+    elbow, reachable = elbow_angle(base_p_wrist.square().sum(-1), geometry)
+    low, high = geometry.limits[3].tolist()
+    tolerance = 10.0 * math.pi * torch.finfo(base_p_wrist.dtype).eps
+    return reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
+
+
 @dataclass
 class SwivelSolutions:
     """Solutions of a batch of targets [B]: q [B, N, 7], valid [B, N], and for each, its swivel angle and the

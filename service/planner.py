@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import torch
 
+from kinematics.numeric_ik import solve_numeric
 from kinematics.se3 import invert
 from service.conflicts import free_grasps
 from service.costs import CostFunction
@@ -40,6 +41,9 @@ from service.schema import (
 
 IK_TARGETS_PER_CHUNK = 16384  # human IK targets per batch while scoring: bounds memory
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
+# PR2 IK iterations per start: 20 solves 98 % of random reachable poses with 10 starts, 50 solves 99 % at 2.7x the
+# time (measured on this machine, 640 poses).
+REACH_IK_ITERATIONS = 20
 HISTOGRAM_BINS = 20
 
 
@@ -165,7 +169,9 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
     ok = torch.zeros(world_T_tool.shape[0], dtype=torch.bool)
     q = torch.zeros(world_T_tool.shape[0], arm.dof, dtype=torch.float64)
     if near.any():
-        solution = arm.inverse(base_T_tool[near], seed=problem.seed, early_stop=False)
+        solution = solve_numeric(
+            arm, base_T_tool[near], seed=problem.seed, max_iterations=REACH_IK_ITERATIONS, early_stop=False
+        )
         first = solution.valid.to(torch.int8).argmax(-1)
         ok[near] = solution.valid.any(-1)
         q[near] = solution.q[torch.arange(first.shape[0]), first]
