@@ -11,27 +11,11 @@ import argparse
 import json
 import multiprocessing
 import platform
-import resource
 import statistics
 import time
 
 import torch
-
-
-def _peak_rss() -> int:
-    """Peak resident set size of this process in KiB (VmHWM, which `_reset_peak_rss` can reset)."""
-    with open("/proc/self/status") as status:
-        for line in status:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-
-
-def _reset_peak_rss() -> int:
-    """Reset the peak RSS to the current RSS (Linux clear_refs 5) so the solver's own peak is measured."""
-    with open("/proc/self/clear_refs", "w") as clear:
-        clear.write("5")
-    return _peak_rss()
+from memory import peak_rss_kib, reset_peak_rss
 
 
 def _measure(solver: str, size: int, repeats: int, queue) -> None:
@@ -59,7 +43,7 @@ def _measure(solver: str, size: int, repeats: int, queue) -> None:
     run_small = arm.inverse if solver.startswith("closed") else None
     if run_small is not None:
         run_small(targets[:1])  # first-call set-up outside the timing
-    baseline_rss = _reset_peak_rss()
+    baseline_rss = reset_peak_rss()
     seconds, solution = [], None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -78,8 +62,8 @@ def _measure(solver: str, size: int, repeats: int, queue) -> None:
             "success_rate": float(solution.valid.any(-1).float().mean()),
             "solutions_per_target": float(solution.valid.sum()) / size,
             "rss_before_mb": baseline_rss / 1024,
-            "peak_rss_mb": _peak_rss() / 1024,
-            "peak_rss_increase_mb": (_peak_rss() - baseline_rss) / 1024,
+            "peak_rss_mb": peak_rss_kib() / 1024,
+            "peak_rss_increase_mb": (peak_rss_kib() - baseline_rss) / 1024,
         }
     )
 

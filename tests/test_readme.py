@@ -6,11 +6,16 @@ from pathlib import Path
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def test_python_api_example_runs(capsys):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert blocks, "README has no python example"
-    exec(compile(blocks[0], "README.md", "exec"), {})
-    assert "valid solutions" in capsys.readouterr().out
+MARKER = "<!-- README examples marked like this run in the test suite -->"
+
+
+def test_marked_python_examples_run(capsys):
+    blocks = re.findall(re.escape(MARKER) + r"\n```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert len(blocks) >= 2, "README's kinematics and planning examples are not marked"
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), {})
+    output = capsys.readouterr().out
+    assert "valid solutions" in output and "candidates" in output
 
 
 def test_quick_start_names_the_dev_commands_that_ci_runs():
