@@ -178,33 +178,41 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
     return ok, q
 
 
-def plan(
-    problem: Problem,
-    metric: str = "expected",
-    region: HandoverRegion | None = None,
-    top_k: int = 5,
-    deadline: float | None = None,
-) -> PlanResponse:
-    """Rank every candidate by `metric`; return the best `top_k` that the PR2 reaches, in full detail.
+@dataclass
+class Search:
+    """Every candidate of a problem scored: what `select` ranks, once per metric."""
 
-    `deadline` (a `time.perf_counter()` value) raises PlanningTimeoutError once passed, between batches of work.
-    """
+    grasps: Grasps
+    poses: torch.Tensor
+    goals: GoalSolutions | None
+    metrics: CandidateMetrics
+    timings: dict[str, float]
+
+
+def search(problem: Problem, region: HandoverRegion | None = None, deadline: float | None = None) -> Search:
+    """Discretise, solve the goals, and score every candidate (robot grasp x handover pose)."""
     region = region if region is not None else HandoverRegion()
-    timings: dict[str, float] = {}
     start = time.perf_counter()
     grasps = discretise_grasps(problem)
     poses = region.poses(problem.person)
-    timings["discretise"] = time.perf_counter() - start
-
+    timings = {"discretise": time.perf_counter() - start}
     mark = time.perf_counter()
     goals = solve_goals(problem, grasps)
     timings["goal_ik"] = time.perf_counter() - mark
     mark = time.perf_counter()
     metrics = score_candidates(problem, grasps, poses, goals, deadline)
-    order = ranking(metrics, metric)
     timings["score"] = time.perf_counter() - mark
+    return Search(grasps, poses, goals, metrics, timings)
 
+
+def select(
+    problem: Problem, scored: Search, metric: str = "expected", top_k: int = 5, deadline: float | None = None
+) -> PlanResponse:
+    """Rank the scored candidates by `metric`; return the best `top_k` that the PR2 reaches, in full detail."""
+    grasps, poses, metrics = scored.grasps, scored.poses, scored.metrics
+    timings = dict(scored.timings)
     mark = time.perf_counter()
+    order = ranking(metrics, metric)
     R = len(grasps.robot)
     chosen: list[tuple[int, torch.Tensor]] = []
     checked = 0
@@ -231,7 +239,7 @@ def plan(
             average_cost=float(metrics.average[p, r]),
             expected_cost=float(metrics.expected[p, r]),
         )
-        detail = describe(problem, grasps, goals, poses[p], grasps.robot.object_T_grasp[r], grasps.free[:, r])
+        detail = describe(problem, grasps, scored.goals, poses[p], grasps.robot.object_T_grasp[r], grasps.free[:, r])
         plans.append(
             detail.plan(
                 rank=rank,
@@ -242,7 +250,7 @@ def plan(
             )
         )
     timings["detail"] = time.perf_counter() - mark
-    timings["total"] = time.perf_counter() - start
+    timings["total"] = sum(timings.values())
 
     available = int(metrics.available.sum())
     reason = None
@@ -266,6 +274,20 @@ def plan(
         reason=reason,
         timings_s=timings,
     )
+
+
+def plan(
+    problem: Problem,
+    metric: str = "expected",
+    region: HandoverRegion | None = None,
+    top_k: int = 5,
+    deadline: float | None = None,
+) -> PlanResponse:
+    """Score every candidate and select the best `top_k` by `metric` that the PR2 reaches, in full detail.
+
+    `deadline` (a `time.perf_counter()` value) raises PlanningTimeoutError once passed, between batches of work.
+    """
+    return select(problem, search(problem, region, deadline), metric, top_k, deadline)
 
 
 @dataclass
