@@ -62,6 +62,14 @@ class SerialArm:
         limits = self.joint_limits.to(q.dtype)
         return ((q >= limits[:, 0] - tolerance) & (q <= limits[:, 1] + tolerance)).all(-1)
 
+    def link_positions(self, q: torch.Tensor) -> torch.Tensor:
+        """Origins of every link from root to tip [..., L, 3] in `root` (for drawing the arm)."""
+        check_configurations(q, self.dof)
+        flat = q.reshape(-1, self.dof)
+        frames = self.chain(q.dtype).forward_kinematics(flat, end_only=False)
+        positions = torch.stack([frames[name].get_matrix()[:, :3, 3] for name in frames], 1)
+        return positions.reshape(*q.shape[:-1], -1, 3)
+
     def forward(self, q: torch.Tensor) -> torch.Tensor:
         """Joint values [..., dof] -> pose of `tip` in `root` [..., 4, 4], in q's dtype."""
         check_configurations(q, self.dof)

@@ -1,0 +1,155 @@
+"""The paper's two case studies (its Figs. 2 and 3): the mug handed over by each metric's best plan, without a
+goal and with one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from matplotlib.figure import Figure
+
+from service.api import build_problem
+from service.objects import pose_to_matrix
+from service.planner import Problem, Search, search, select
+from service.scene import HandoverRegion
+from service.schema import Plan, PlanRequest
+from service.studies.drawing import draw_histogram, draw_object, draw_person, draw_robot, scene_axes
+from service.studies.report import Report
+
+METRICS = ("feasibility", "average", "expected")
+LABELS = {"feasibility": "max feasibility |Q|", "average": "min average cost", "expected": "min expected cost E[C]"}
+
+
+def _summary(metric: str, plan: Plan) -> dict:
+    top = plan.grasp_distribution[0]
+    return {
+        "metric": metric,
+        "robot_grasp": plan.robot_grasp,
+        "expected_total": plan.expected_total_cost,
+        "expected_handover": plan.expected_handover_cost,
+        "expected_goal": plan.expected_goal_cost,
+        "feasibility": plan.scores.feasibility,
+        "average_cost": plan.scores.average_cost,
+        "great": plan.histogram.great,
+        "ok": plan.histogram.ok,
+        "bad": plan.histogram.bad,
+        "likeliest_grasp": top.grasp,
+        "likeliest_grasp_probability": top.probability,
+    }
+
+
+def _draw_candidate(
+    figure: Figure, position: tuple[int, int, int], title: str, problem: Problem, plan: Plan, q
+) -> None:
+    ax = scene_axes(figure, position, title, problem.person)
+    draw_person(ax, problem.person, torch.tensor(q))
+    draw_object(ax, problem.obj.spec, pose_to_matrix(plan.world_T_object))
+    draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
+
+
+def _best_goal_configuration(scored: Search, grasp_index: int) -> tuple[list[float], int] | None:
+    """The cheapest goal configuration of a grasp (over all goals) and its goal's index, or None (regrasp)."""
+    assert scored.goals is not None
+    solutions = scored.goals.solutions
+    valid = solutions.valid[grasp_index]  # [G, N]
+    if not valid.any():
+        return None
+    cost = torch.where(valid, solutions.cost[grasp_index], torch.inf)
+    flat = int(cost.argmin())
+    goal, n = divmod(flat, cost.shape[1])
+    return solutions.q[grasp_index, goal, n].tolist(), goal
+
+
+def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str = "rack_front_upside_down") -> Path:
+    """Write the two case studies' report into `folder`; `request` sets the object and search (no goals)."""
+    request = request or PlanRequest(object="mug")
+    report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
+    region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
+
+    # Case 1: no goal (Fig. 2).
+    problem = build_problem(request.model_copy(update={"goals": []}))
+    scored = search(problem, region)
+    plans = {m: select(problem, scored, m, top_k=1).plans for m in METRICS}
+    missing = [m for m, p in plans.items() if not p]
+    if missing:
+        raise ValueError(f"no reachable plan for metric(s) {missing}; widen the search")
+    figure = Figure(figsize=(13, 11))
+    for row, metric in enumerate(METRICS):
+        plan = plans[metric][0]
+        _draw_candidate(
+            figure,
+            (3, 3, 3 * row + 1),
+            f"{LABELS[metric]}\nmost probable: {plan.most_probable.grasp} "
+            f"(C={plan.most_probable.cost:.2f}, P={plan.most_probable.probability:.2f})",
+            problem,
+            plan,
+            plan.most_probable.q,
+        )
+        _draw_candidate(
+            figure,
+            (3, 3, 3 * row + 2),
+            f"riskiest: {plan.riskiest.grasp} (C={plan.riskiest.cost:.2f}, P={plan.riskiest.probability:.3f})",
+            problem,
+            plan,
+            plan.riskiest.q,
+        )
+        draw_histogram(figure.add_subplot(3, 3, 3 * row + 3), plan.histogram, f"E[C] = {plan.expected_total_cost:.3f}")
+    report.text("## Case 1: handover without a goal (Fig. 2)")
+    report.table([_summary(m, plans[m][0]) for m in METRICS], "case_no_goal")
+    report.figure(
+        figure,
+        "case_no_goal",
+        "Most probable and riskiest configurations, and every available "
+        "configuration's cost, for the plan each metric chooses (no goal)",
+    )
+
+    # Case 2: with a goal (Fig. 3).
+    problem = build_problem(request.model_copy(update={"goals": [goal]}))
+    scored = search(problem, region)
+    plans = {m: select(problem, scored, m, top_k=1).plans for m in METRICS}
+    figure = Figure(figsize=(13, 11))
+    rows = []
+    for row, metric in enumerate(METRICS):
+        if not plans[metric]:
+            raise ValueError(f"no reachable plan for metric {metric} with goal {goal}; widen the search")
+        plan = plans[metric][0]
+        top = plan.most_probable
+        _draw_candidate(
+            figure,
+            (3, 3, 3 * row + 1),
+            f"{LABELS[metric]}\nat the handover: {top.grasp} (C={top.cost:.2f})",
+            problem,
+            plan,
+            top.q,
+        )
+        at_goal = _best_goal_configuration(scored, top.grasp_index)
+        ax = scene_axes(
+            figure,
+            (3, 3, 3 * row + 2),
+            "at the goal: "
+            + (f"C={problem.cost(torch.tensor(at_goal[0])).item():.2f}" if at_goal else "regrasp needed"),
+            problem.person,
+        )
+        draw_object(ax, problem.obj.spec, problem.goals[at_goal[1] if at_goal else 0])
+        if at_goal:
+            draw_person(ax, problem.person, torch.tensor(at_goal[0]))
+        bars = figure.add_subplot(3, 3, 3 * row + 3)
+        choices = plan.grasp_distribution[:8]
+        labels = [f"{c.grasp} #{c.grasp_index}\nP={c.probability:.2f}" for c in choices]
+        positions = torch.arange(len(choices), dtype=torch.float64)
+        bars.bar((positions - 0.2).tolist(), [c.expected_handover_cost for c in choices], width=0.4, label="handover")
+        bars.bar((positions + 0.2).tolist(), [c.expected_goal_cost or 0.0 for c in choices], width=0.4, label="goal")
+        bars.set_xticks(positions.tolist(), labels, fontsize=6, rotation=45, ha="right")
+        bars.set_ylabel("expected cost", fontsize=8)
+        bars.set_title(f"per grasp, E[total] = {plan.expected_total_cost:.3f}", fontsize=9)
+        bars.legend(fontsize=7)
+        rows.append(_summary(metric, plan))
+    report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
+    report.table(rows, "case_with_goal")
+    report.figure(
+        figure,
+        "case_with_goal",
+        "The most probable handover configuration, the cheapest goal "
+        "configuration of its grasp, and each likely grasp's expected handover and goal cost",
+    )
+    return report.write()

@@ -1,0 +1,102 @@
+"""Figures of handovers: the person's arm, the object and the PR2 in 3D, and cost histograms."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import cast
+
+import torch
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d import Axes3D
+
+from service.conflicts import GRIPPER_SPHERES
+from service.objects import pose_to_matrix
+from service.scene import Person, RobotPlacement
+from service.schema import Box, CostHistogram, Cylinder, ObjectSpec
+
+ARM_COLOUR, OBJECT_COLOUR, ROBOT_COLOUR = "tab:blue", "tab:brown", "tab:grey"
+
+
+def _transform(points: torch.Tensor, a_T_b: torch.Tensor) -> torch.Tensor:
+    return points @ a_T_b[:3, :3].T + a_T_b[:3, 3]
+
+
+def _shape_edges(shape: Cylinder | Box) -> list[torch.Tensor]:
+    """Polylines [n, 3] outlining a shape in its own frame."""
+    if isinstance(shape, Cylinder):
+        angle = torch.linspace(0, 2 * math.pi, 25, dtype=torch.float64)
+        ring = torch.stack((shape.radius * angle.cos(), shape.radius * angle.sin(), torch.zeros_like(angle)), -1)
+        half = torch.tensor([0.0, 0.0, shape.height / 2], dtype=torch.float64)
+        lines = [ring - half, ring + half]
+        for i in range(0, 24, 6):
+            lines.append(torch.stack((ring[i] - half, ring[i] + half)))
+        return lines
+    sx, sy, sz = shape.size.x / 2, shape.size.y / 2, shape.size.z / 2
+    corners = torch.tensor([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)], dtype=torch.float64)
+    pairs = [(a, b) for a in range(8) for b in range(a + 1, 8) if bin(a ^ b).count("1") == 1]
+    return [corners[[a, b]] for a, b in pairs]
+
+
+def draw_object(ax: Axes3D, spec: ObjectSpec, world_T_object: torch.Tensor) -> None:
+    for shape in spec.shapes:
+        world_T_shape = world_T_object @ pose_to_matrix(shape.pose)
+        for line in _shape_edges(shape):
+            points = _transform(line, world_T_shape)
+            ax.plot(*points.T.tolist(), color=OBJECT_COLOUR, linewidth=1.2)
+
+
+def draw_person(ax: Axes3D, person: Person, q: torch.Tensor) -> None:
+    """The arm as links from the shoulder to the palm, with a stick torso and head."""
+    world_T_shoulder = person.world_T_shoulder
+    links = _transform(person.arm.link_positions(q.double()), world_T_shoulder)
+    ax.plot(*links.T.tolist(), color=ARM_COLOUR, linewidth=3, marker="o", markersize=3)
+    shoulder = world_T_shoulder[:3, 3]
+    other = _transform(torch.tensor([[0.0, 0.0, 0.0]], dtype=torch.float64), person.world_T_person)[0]
+    other = torch.tensor([2 * other[0] - shoulder[0], 2 * other[1] - shoulder[1], shoulder[2]], dtype=torch.float64)
+    hip = (shoulder + other) / 2 - torch.tensor([0.0, 0.0, 0.3 * person.stature], dtype=torch.float64)
+    body = torch.stack((shoulder, other, hip, shoulder))
+    ax.plot(*body.T.tolist(), color="black", linewidth=1)
+    head = (shoulder + other) / 2 + torch.tensor([0.0, 0.0, 0.1 * person.stature], dtype=torch.float64)
+    ax.scatter(*head.tolist(), s=200, color="black", alpha=0.3)
+
+
+def draw_robot(ax: Axes3D, robot: RobotPlacement, q: list[float] | None, world_T_tool: torch.Tensor) -> None:
+    """The PR2 arm (if a configuration is given) and the gripper's collision spheres."""
+    if q is not None:
+        links = _transform(robot.arm.link_positions(torch.tensor(q, dtype=torch.float64)), robot.world_T_base)
+        ax.plot(*links.T.tolist(), color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=3)
+    spheres = torch.tensor(GRIPPER_SPHERES, dtype=torch.float64)
+    centres = _transform(spheres[:, :3], world_T_tool)
+    ax.scatter(*centres.T.tolist(), s=(spheres[:, 3] * 900).tolist(), color=ROBOT_COLOUR, alpha=0.6)
+
+
+def scene_axes(figure: Figure, position: tuple[int, int, int], title: str, person: Person) -> Axes3D:
+    ax = cast(Axes3D, figure.add_subplot(*position, projection="3d"))
+    ax.set_title(title, fontsize=9)
+    centre = person.world_T_shoulder[:3, 3].tolist()
+    span = 0.6
+    ax.set_xlim(centre[0] - 0.2, centre[0] - 0.2 + 2 * span)
+    ax.set_ylim(centre[1] - span, centre[1] + span)
+    ax.set_zlim(centre[2] - 1.0, centre[2] + 0.2)
+    ax.set_box_aspect((2 * span, 2 * span, 1.2))
+    ax.view_init(elev=18, azim=-60)
+    ax.tick_params(labelsize=6)
+    return ax
+
+
+def draw_histogram(ax: Axes, histogram: CostHistogram, title: str) -> None:
+    """Configuration costs with the great / OK / bad regions shaded, as in the paper's Fig. 2."""
+    edges = histogram.edges
+    widths = [b - a for a, b in itertools.pairwise(edges)]
+    ax.bar(edges[:-1], histogram.counts, width=widths, align="edge", color="tab:blue", edgecolor="white")
+    great, bad = histogram.thresholds.great, histogram.thresholds.bad
+    ax.axvspan(0, great, color="tab:green", alpha=0.15, label=f"great ({histogram.great})")
+    ax.axvspan(great, bad, color="tab:orange", alpha=0.15, label=f"OK ({histogram.ok})")
+    ax.axvspan(bad, edges[-1], color="tab:red", alpha=0.1, label=f"bad ({histogram.bad})")
+    ax.set_xlabel("configuration cost C(q)", fontsize=8)
+    ax.set_ylabel("configurations", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    ax.tick_params(labelsize=7)
