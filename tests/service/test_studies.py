@@ -1,0 +1,84 @@
+"""Small versions of each study: the report's structure, determinism, and the direction of the results."""
+
+import csv
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from service.schema import PlanRequest
+from service.studies.case import run_case_studies
+from service.studies.cli import study_app
+from service.studies.simulation import run_simulation_study
+from service.studies.users import cronbach_alpha, run_user_study
+
+SMALL = PlanRequest.model_validate(
+    {
+        "object": "mug",
+        "region": {"counts": [2, 2, 2], "orientations": 12},
+        "human_resolution": {"metres": 0.04, "radians": 0.8},
+        "robot_resolution": {"metres": 0.04, "radians": 0.8},
+    }
+)
+
+
+def read_csv(path):
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_case_studies_draw_each_metric_and_expected_cost_is_lowest(tmp_path):
+    report = run_case_studies(tmp_path, SMALL, goal="rack_front_upside_down")
+    files = {p.name for p in tmp_path.iterdir()}
+    assert {"report.md", "case_no_goal.png", "case_with_goal.png", "case_no_goal.csv", "case_with_goal.csv"} <= files
+    assert "## Parameters" in report.read_text()
+    for name in ("case_no_goal.csv", "case_with_goal.csv"):
+        rows = {r["metric"]: float(r["expected_total"]) for r in read_csv(tmp_path / name)}
+        assert set(rows) == {"feasibility", "average", "expected"}
+        assert rows["expected"] <= min(rows.values()) + 1e-9
+
+
+def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines(tmp_path):
+    first, second = tmp_path / "a", tmp_path / "b"
+    for folder in (first, second):
+        run_simulation_study(folder, SMALL, objects=["mug", "plate"], goals_per_object=2, progress=False)
+    assert (first / "conditions.csv").read_text() == (second / "conditions.csv").read_text()
+    rows = read_csv(first / "conditions.csv")
+    assert len(rows) == 2 * 2 * 3
+    statistics = json.loads((first / "statistics.json").read_text())
+    assert statistics["conditions"] == 4 and 0 <= statistics["anova"]["p"] <= 1
+    assert set(statistics["tukey_hsd_p"]) == {"feasibility vs average", "feasibility vs expected", "average vs expected"}
+    for baseline in ("feasibility", "average"):
+        assert statistics["ratios"][baseline]["of_means"] >= 1.0
+    for png in ("fig4_goals.png", "fig5_objects.png"):
+        assert (first / png).stat().st_size > 1000
+
+
+def test_user_study_reports_the_four_measures_and_favours_expected_cost(tmp_path):
+    run_user_study(tmp_path, SMALL, people=4, goals=3, seed=1, progress=False)
+    text = (tmp_path / "report.md").read_text()
+    assert "Table 2" in text and "Table 3" in text and "Cronbach's alpha" in text
+    for knowledge in ("myopic", "aware"):
+        table = read_csv(tmp_path / f"measures_{knowledge}.csv")
+        assert [r["measure"] for r in table] == ["OM1", "OM2", "OM3", "OM4"]
+        # Influencing the person's grasp lowers the goal cost of the grasps they take (OM1, the paper's H1/H2).
+        assert float(table[0]["min E[C]"]) <= float(table[0]["min Q"])
+    choices = read_csv(tmp_path / "choices.csv")
+    assert {r["knowledge"] for r in choices} == {"myopic", "aware"} and len({r["person"] for r in choices}) == 4
+
+
+def test_cronbach_alpha_of_identical_items_is_one_and_of_unrelated_items_near_zero():
+    import torch
+
+    base = torch.arange(10, dtype=torch.float64)
+    assert cronbach_alpha(torch.stack([base] * 4, 1)) == pytest.approx(1.0)
+    generator = torch.Generator().manual_seed(0)
+    assert abs(cronbach_alpha(torch.randn(2000, 4, generator=generator, dtype=torch.float64))) < 0.1
+
+
+def test_study_command_line_writes_a_report(tmp_path):
+    result = CliRunner().invoke(
+        study_app, ["case", "--out", str(tmp_path), "--orientations", "12", "--metres", "0.04", "--radians", "0.8"]
+    )
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "report.md").exists()
