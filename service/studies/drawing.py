@@ -13,8 +13,9 @@ from mpl_toolkits.mplot3d import Axes3D
 
 from service.conflicts import GRIPPER_SPHERES
 from service.objects import pose_to_matrix
+from service.planner import Problem
 from service.scene import Person, RobotPlacement
-from service.schema import Box, CostHistogram, Cylinder, ObjectSpec
+from service.schema import Box, CostHistogram, Cylinder, ObjectSpec, Plan
 
 ARM_COLOUR, OBJECT_COLOUR, ROBOT_COLOUR = "tab:blue", "tab:brown", "tab:grey"
 
@@ -100,3 +101,26 @@ def draw_histogram(ax: Axes, histogram: CostHistogram, title: str) -> None:
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     ax.tick_params(labelsize=7)
+
+
+def plan_figure(problem: Problem, plan: Plan) -> Figure:
+    """One plan: the person's most probable configuration with the object and the PR2, the histogram of the
+    available configurations' costs, and the likeliest grasps' probabilities."""
+    figure = Figure(figsize=(13, 4.2))
+    ax = scene_axes(
+        figure,
+        (1, 3, 1),
+        f"plan {plan.rank}: robot {plan.robot_grasp}, person {plan.most_probable.grasp}",
+        problem.person,
+    )
+    draw_person(ax, problem.person, torch.tensor(plan.most_probable.q))
+    draw_object(ax, problem.obj.spec, pose_to_matrix(plan.world_T_object))
+    draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
+    draw_histogram(figure.add_subplot(1, 3, 2), plan.histogram, f"E[total] = {plan.expected_total_cost:.3f}")
+    bars = figure.add_subplot(1, 3, 3)
+    choices = plan.grasp_distribution[:8]
+    bars.barh([f"{c.grasp} #{c.grasp_index}" for c in choices][::-1], [c.probability for c in choices][::-1])
+    bars.set_xlabel("probability the person takes it", fontsize=8)
+    bars.tick_params(labelsize=7)
+    figure.subplots_adjust(wspace=0.55)
+    return figure
