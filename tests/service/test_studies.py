@@ -47,7 +47,11 @@ def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines
     assert len(rows) == 2 * 2 * 3
     statistics = json.loads((first / "statistics.json").read_text())
     assert statistics["conditions"] == 4 and 0 <= statistics["anova"]["p"] <= 1
-    assert set(statistics["tukey_hsd_p"]) == {"feasibility vs average", "feasibility vs expected", "average vs expected"}
+    assert set(statistics["tukey_hsd_p"]) == {
+        "feasibility vs average",
+        "feasibility vs expected",
+        "average vs expected",
+    }
     for baseline in ("feasibility", "average"):
         assert statistics["ratios"][baseline]["of_means"] >= 1.0
     for png in ("fig4_goals.png", "fig5_objects.png"):
