@@ -31,3 +31,12 @@ def test_demo_reports_solutions_and_throughput():
     assert report["human_arm"]["solutions"] > 0 and report["human_arm"]["max_position_error_m"] < 1e-4
     assert report["pr2"]["solutions"] > 0
     assert report["closed_form_batch"]["solved_fraction"] >= 0.995
+
+
+def test_plan_draws_the_best_plan_and_study_commands_are_mounted(tmp_path):
+    image = tmp_path / "plan.png"
+    arguments = ["plan", "glass", "--goal", "table_front_upright", "--orientations", "8", "--top-k", "1"]
+    result = runner.invoke(app, [*arguments, "--resolution", "0.04", "0.8", "--plot", str(image)])
+    assert result.exit_code == 0, result.output
+    assert image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert runner.invoke(app, ["study", "--help"]).exit_code == 0

@@ -1,0 +1,270 @@
+"""Clients of the HTTP planning service, sync and async, on httpx; results are the wire schema's models.
+
+Connection failures (refused, reset, closed before answering, connect timeout) are retried with exponential
+backoff; an HTTP error status never is: it raises `ServiceError` with the status and the server's `ErrorBody`.
+This module imports pydantic, httpx and `service.schema` only, never torch.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Generic, Literal, TypeVar
+from urllib.parse import quote
+
+import anyio
+import httpx
+from pydantic import BaseModel, TypeAdapter, ValidationError
+
+from service.schema import (
+    ErrorBody,
+    EvaluateRequest,
+    EvaluateResponse,
+    HealthStatus,
+    ObjectSpec,
+    ObjectSummary,
+    PlanRequest,
+    PlanResponse,
+)
+
+DEFAULT_URL = "http://127.0.0.1:8000"
+RETRIED = (httpx.NetworkError, httpx.ConnectTimeout, httpx.RemoteProtocolError)
+T = TypeVar("T")
+M = TypeVar("M", bound=BaseModel)
+
+
+class ServiceError(Exception):
+    """The service answered with an error status: `status_code`, `body` (its `ErrorBody`, or None when the
+    answer was not one, e.g. from a proxy) and the raw `text`."""
+
+    def __init__(self, status_code: int, body: ErrorBody | None, text: str):
+        self.status_code, self.body, self.text = status_code, body, text
+        if body is None:
+            message = text[:200]
+        else:
+            message = "; ".join(f"{'.'.join(map(str, d.loc)) or '-'}: {d.msg}" for d in body.detail)
+        super().__init__(f"HTTP {status_code}: {message}")
+
+    @classmethod
+    def from_response(cls, response: httpx.Response) -> ServiceError:
+        try:
+            body: ErrorBody | None = ErrorBody.model_validate_json(response.content)
+        except ValidationError:
+            body = None
+        return cls(response.status_code, body, response.text)
+
+
+@dataclass(frozen=True)
+class Retry:
+    """`retries` more tries after a connection failure, waiting `backoff_s * 2**n` (at most `max_backoff_s`)."""
+
+    retries: int = 3
+    backoff_s: float = 0.2
+    max_backoff_s: float = 5.0
+
+    def delay(self, attempt: int) -> float:
+        return min(self.max_backoff_s, self.backoff_s * 2**attempt)
+
+
+@dataclass(frozen=True)
+class Call(Generic[T]):
+    """One request of the API and how to read its successful answer."""
+
+    method: Literal["GET", "POST"]
+    path: str
+    parse: Callable[[httpx.Response], T]
+    content: bytes | None = None
+    params: dict[str, str | float] | None = None
+
+    def send(self, http: httpx.Client) -> httpx.Response:
+        return http.request(self.method, self.path, content=self.content, params=self.params, headers=self.headers)
+
+    async def asend(self, http: httpx.AsyncClient) -> httpx.Response:
+        return await http.request(
+            self.method, self.path, content=self.content, params=self.params, headers=self.headers
+        )
+
+    @property
+    def headers(self) -> dict[str, str]:
+        return {"content-type": "application/json"} if self.content is not None else {}
+
+    def result(self, response: httpx.Response) -> T:
+        if not response.is_success:
+            raise ServiceError.from_response(response)
+        return self.parse(response)
+
+
+def model(cls: type[M]) -> Callable[[httpx.Response], M]:
+    return lambda response: cls.model_validate_json(response.content)
+
+
+SUMMARIES = TypeAdapter(list[ObjectSummary])
+
+
+def text(response: httpx.Response) -> str:
+    return response.text
+
+
+def plan_call(request: PlanRequest) -> Call[PlanResponse]:
+    return Call("POST", "/v1/plan", model(PlanResponse), content=request.model_dump_json().encode())
+
+
+def evaluate_call(request: EvaluateRequest) -> Call[EvaluateResponse]:
+    return Call("POST", "/v1/evaluate", model(EvaluateResponse), content=request.model_dump_json().encode())
+
+
+def objects_call() -> Call[list[ObjectSummary]]:
+    return Call("GET", "/v1/objects", lambda response: SUMMARIES.validate_json(response.content))
+
+
+def object_call(name: str) -> Call[ObjectSpec]:
+    return Call("GET", f"/v1/objects/{quote(name, safe='')}", model(ObjectSpec))
+
+
+def human_urdf_call(stature: float, side: str) -> Call[str]:
+    return Call("GET", "/v1/models/human.urdf", text, params={"stature": stature, "side": side})
+
+
+def pr2_urdf_call(torso: float) -> Call[str]:
+    return Call("GET", "/v1/models/pr2.urdf", text, params={"torso": torso})
+
+
+def health_call() -> Call[HealthStatus]:
+    return Call("GET", "/healthz", model(HealthStatus))
+
+
+def metrics_call() -> Call[str]:
+    return Call("GET", "/metrics", text)
+
+
+def _timeout(seconds: float) -> httpx.Timeout:
+    """`seconds` to read an answer (a plan may take the server's whole time budget), 5 s at most to connect."""
+    return httpx.Timeout(seconds, connect=min(5.0, seconds))
+
+
+class HandoverClient:
+    """A blocking client: `with HandoverClient(url) as client: client.plan(PlanRequest(object="mug"))`."""
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        *,
+        timeout_s: float = 60.0,
+        retry: Retry = Retry(),
+        transport: httpx.BaseTransport | None = None,
+    ):
+        self.retry = retry
+        self.http = httpx.Client(base_url=base_url, timeout=_timeout(timeout_s), transport=transport)
+
+    def send(self, call: Call[T]) -> T:
+        """Send a call, retrying connection failures; ServiceError for an error status."""
+        for attempt in range(self.retry.retries + 1):
+            try:
+                response = call.send(self.http)
+                break
+            except RETRIED:
+                if attempt == self.retry.retries:
+                    raise
+                time.sleep(self.retry.delay(attempt))
+        return call.result(response)
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        """POST /v1/plan: the ranked plans."""
+        return self.send(plan_call(request))
+
+    def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
+        """POST /v1/evaluate: one candidate in full detail."""
+        return self.send(evaluate_call(request))
+
+    def objects(self) -> list[ObjectSummary]:
+        """GET /v1/objects: the built-in objects."""
+        return self.send(objects_call())
+
+    def object_spec(self, name: str) -> ObjectSpec:
+        """GET /v1/objects/{name}: a built-in object's spec (ServiceError 404 if unknown)."""
+        return self.send(object_call(name))
+
+    def human_urdf(self, stature: float = 1.75, side: str = "right") -> str:
+        """GET /v1/models/human.urdf."""
+        return self.send(human_urdf_call(stature, side))
+
+    def pr2_urdf(self, torso: float = 0.2) -> str:
+        """GET /v1/models/pr2.urdf."""
+        return self.send(pr2_urdf_call(torso))
+
+    def health(self) -> HealthStatus:
+        """GET /healthz."""
+        return self.send(health_call())
+
+    def metrics(self) -> str:
+        """GET /metrics: the Prometheus text."""
+        return self.send(metrics_call())
+
+    def close(self) -> None:
+        self.http.close()
+
+    def __enter__(self) -> HandoverClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class AsyncHandoverClient:
+    """The same methods as `HandoverClient`, awaitable: `async with AsyncHandoverClient(url) as client: ...`."""
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        *,
+        timeout_s: float = 60.0,
+        retry: Retry = Retry(),
+        transport: httpx.AsyncBaseTransport | None = None,
+    ):
+        self.retry = retry
+        self.http = httpx.AsyncClient(base_url=base_url, timeout=_timeout(timeout_s), transport=transport)
+
+    async def send(self, call: Call[T]) -> T:
+        for attempt in range(self.retry.retries + 1):
+            try:
+                response = await call.asend(self.http)
+                break
+            except RETRIED:
+                if attempt == self.retry.retries:
+                    raise
+                await anyio.sleep(self.retry.delay(attempt))
+        return call.result(response)
+
+    async def plan(self, request: PlanRequest) -> PlanResponse:
+        return await self.send(plan_call(request))
+
+    async def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
+        return await self.send(evaluate_call(request))
+
+    async def objects(self) -> list[ObjectSummary]:
+        return await self.send(objects_call())
+
+    async def object_spec(self, name: str) -> ObjectSpec:
+        return await self.send(object_call(name))
+
+    async def human_urdf(self, stature: float = 1.75, side: str = "right") -> str:
+        return await self.send(human_urdf_call(stature, side))
+
+    async def pr2_urdf(self, torso: float = 0.2) -> str:
+        return await self.send(pr2_urdf_call(torso))
+
+    async def health(self) -> HealthStatus:
+        return await self.send(health_call())
+
+    async def metrics(self) -> str:
+        return await self.send(metrics_call())
+
+    async def aclose(self) -> None:
+        await self.http.aclose()
+
+    async def __aenter__(self) -> AsyncHandoverClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()

@@ -1,0 +1,26 @@
+# The HTTP planning service. Build from the repository root:
+#   docker build -f docker/Dockerfile -t handover-planner .
+#   docker run --rm -p 8000:8000 handover-planner
+FROM python:3.11-slim
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1
+
+# The CPU wheel first, from PyTorch's index: PyPI's Linux torch is a CUDA build of several GB. The project's
+# torch>=2.4 is then satisfied and installs nothing more.
+RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
+
+WORKDIR /app
+COPY pyproject.toml README.md ./
+COPY kinematics ./kinematics
+COPY service ./service
+COPY clients ./clients
+RUN pip install . && useradd --create-home --uid 10001 handover
+
+USER handover
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
+    CMD ["python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4)"]
+CMD ["handover", "serve", "--host", "0.0.0.0"]

@@ -1,0 +1,23 @@
+# The planning service beside a zenoh router: `docker compose -f docker/compose.yaml up --build`.
+# HTTP on localhost:8000 (docs at /docs); zenoh on tcp/localhost:7447 for the zenoh bridge and clients.
+services:
+  zenoh:
+    image: eclipse/zenoh:1.0.0
+    restart: unless-stopped
+    ports:
+      - "7447:7447"
+  planner:
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+    image: handover-planner:0.1.0
+    restart: unless-stopped
+    depends_on:
+      - zenoh
+    environment:
+      HANDOVER_WORKERS: "2"
+      HANDOVER_MAX_CANDIDATES: "500000"
+      HANDOVER_MAX_HUMAN_IK_TARGETS: "2000000"
+      HANDOVER_PLAN_TIME_BUDGET_S: "30"
+    ports:
+      - "8000:8000"
