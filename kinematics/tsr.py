@@ -70,6 +70,18 @@ def _wrap_above(angle: torch.Tensor, low: torch.Tensor, tolerance: float) -> tor
     return (angle - start).remainder(TWO_PI) + start
 
 
+def grid_counts(bounds: Sequence[Sequence[float]], spacing: Sequence[float]) -> list[int]:
+    """Points per coordinate of `TSR.grid` over bounds [6][2] at the largest `spacing` [6] (plain arithmetic,
+    so that a grid's size can be known before building it): 1 for a fixed coordinate, else enough points for
+    the spacing, a full turn of rotation counting its endpoint once."""
+    counts = []
+    for i, ((low, high), step) in enumerate(zip(bounds, spacing, strict=True)):
+        span = high - low
+        full_turn = i >= 3 and span >= TWO_PI - 1e-9
+        counts.append(1 if span == 0 else math.ceil(span / step - 1e-9) + (0 if full_turn else 1))
+    return counts
+
+
 class TSR:
     """A Task Space Region: `T0_w` (w in the reference frame), `Tw_e` (end effector in w), `Bw` [6, 2]."""
 
@@ -120,11 +132,7 @@ class TSR:
         if steps is not None:
             counts = _six(steps, "steps", integer=True)
         else:
-            spacing = _six(resolution, "resolution", integer=False)
-            counts = [
-                1 if span[i] == 0 else math.ceil(span[i].item() / spacing[i] - 1e-9) + (0 if full_turn[i] else 1)
-                for i in range(6)
-            ]
+            counts = grid_counts(self.Bw.tolist(), _six(resolution, "resolution", integer=False))
         axes = []
         for i, count in enumerate(counts):
             if span[i] == 0:

@@ -9,23 +9,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from kinematics.tsr import grid_counts
 from service.schema import ObjectSpec, ProblemSpec, RegionSpec, Resolution, TSRSpec
 from service.settings import Settings
 
-TWO_PI = 2.0 * math.pi
-
 
 def grid_points(tsr: TSRSpec, resolution: Resolution) -> int:
-    """Points of a TSR's deterministic grid at `resolution` (the rule of `kinematics.tsr.TSR.grid`)."""
-    total = 1
-    for i, (low, high) in enumerate(tsr.Bw):
-        span = high - low
-        if span == 0:
-            continue
-        spacing = resolution.metres if i < 3 else resolution.radians
-        full_turn = i >= 3 and span >= TWO_PI - 1e-9
-        total *= math.ceil(span / spacing - 1e-9) + (0 if full_turn else 1)
-    return total
+    """Points of a TSR's deterministic grid at `resolution`, without building it."""
+    return math.prod(grid_counts(tsr.Bw, [resolution.metres] * 3 + [resolution.radians] * 3))
 
 
 @dataclass(frozen=True)
