@@ -1,1 +1,1 @@
-"""The handover planning service: its adapters (CLI now; planner core, HTTP and zenoh as they land)."""
+"""The handover planning service: the planner core, the wire schema, the HTTP and CLI adapters, the studies."""
