@@ -128,7 +128,7 @@ def run_simulation_study(
         "(handover + goal) cost of each metric's best plan that the PR2 reaches, under the planner's model."
     )
     report.table(rows, "conditions")
-    summary = [{"metric": LABELS[m], "mean_expected_total_cost": result["means"][m]} for m in METRICS]
+    summary = [{"metric": m, "mean_expected_total_cost": result["means"][m]} for m in METRICS]
     report.text("## Means")
     report.table(summary, "means")
     anova = result["anova"]
