@@ -19,5 +19,9 @@ services:
       HANDOVER_MAX_CANDIDATES: "500000"
       HANDOVER_MAX_HUMAN_IK_TARGETS: "2000000"
       HANDOVER_PLAN_TIME_BUDGET_S: "30"
+      # The planner joins the router as a zenoh client.
+      HANDOVER_ZENOH: "1"
+      HANDOVER_ZENOH_MODE: client
+      HANDOVER_ZENOH_CONNECT: tcp/zenoh:7447
     ports:
       - "8000:8000"

@@ -9,10 +9,12 @@ from typing import Annotated
 
 import typer
 
+from clients.cli import ZenohMode, robot_app
 from service.studies.cli import study_app
 
 app = typer.Typer(help="Robot-to-human handover planning.", no_args_is_help=True, add_completion=False)
 app.add_typer(study_app, name="study")
+app.add_typer(robot_app, name="robot")
 
 
 class Side(StrEnum):
@@ -73,13 +75,31 @@ def serve(
     workers: Annotated[
         int | None, typer.Option(min=1, max=64, help="Plans computed at once (env HANDOVER_WORKERS, default 2).")
     ] = None,
+    zenoh: Annotated[
+        bool | None, typer.Option("--zenoh/--no-zenoh", help="Serve over zenoh too (env HANDOVER_ZENOH, default off).")
+    ] = None,
+    zenoh_mode: Annotated[
+        ZenohMode | None, typer.Option(help="zenoh session mode (env HANDOVER_ZENOH_MODE, default peer).")
+    ] = None,
+    zenoh_listen: Annotated[
+        list[str] | None,
+        typer.Option(help="zenoh endpoint to listen on, repeatable (env HANDOVER_ZENOH_LISTEN; '' for none)."),
+    ] = None,
+    zenoh_connect: Annotated[
+        list[str] | None, typer.Option(help="zenoh endpoint to connect to, repeatable (env HANDOVER_ZENOH_CONNECT).")
+    ] = None,
 ) -> None:
-    """Run the HTTP planning service (settings from HANDOVER_* variables, overridden by these options)."""
+    """Run the HTTP planning service, and zenoh with --zenoh (settings from HANDOVER_* variables, overridden by
+    these options)."""
     from service.http import serve as run_server
     from service.settings import Settings
+    from service.zenoh_settings import ZenohSettings
 
     try:
         settings = Settings.from_env()
+        zenoh_settings = ZenohSettings.from_env(
+            enabled=zenoh, mode=zenoh_mode, listen=zenoh_listen or None, connect=zenoh_connect or None
+        )
     except ValueError as error:
         typer.echo(str(error), err=True)
         raise typer.Exit(2) from error
@@ -92,7 +112,10 @@ def serve(
         """-d '{"object": "mug", "goals": ["shelf_right_upright"], "top_k": 3}'""",
         err=True,
     )
-    run_server(settings)
+    if zenoh_settings.enabled:
+        run_server(settings, zenoh_settings)
+    else:
+        run_server(settings)
 
 
 @app.command()

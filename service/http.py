@@ -23,7 +23,8 @@ from kinematics import HumanArm, PR2Arm
 from kinematics.pr2 import TORSO_TRAVEL
 from service import api
 from service.catalog import object_summaries
-from service.http_errors import ApiError, install_error_handlers, one
+from service.errors import INTERNAL
+from service.http_errors import ApiError, error_response, install_error_handlers
 from service.limits import check_limits, search_size
 from service.objects import builtin_names, builtin_object
 from service.schema import (
@@ -40,6 +41,7 @@ from service.schema import (
 )
 from service.settings import Settings
 from service.telemetry import Telemetry
+from service.zenoh_settings import ZenohSettings
 
 T = TypeVar("T")
 VERSION = version("handover-planner")
@@ -92,8 +94,9 @@ def admit(spec: ProblemSpec, region: RegionSpec, settings: Settings) -> None:
     check_limits(search_size(spec, obj, region), settings)
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The service's app; `settings` default to the `HANDOVER_*` environment variables."""
+def create_app(settings: Settings | None = None, zenoh_settings: ZenohSettings | None = None) -> FastAPI:
+    """The service's app; `settings` default to the `HANDOVER_*` environment variables. With `zenoh_settings`
+    enabled, its lifespan also runs the zenoh bridge (`service.zenoh_bridge`) on the same compute pool."""
     settings = Settings.from_env() if settings is None else settings
     telemetry = Telemetry()
     pool = ComputePool(settings.workers, settings.intra_op_threads(), telemetry)
@@ -101,7 +104,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         pool.start()
-        yield
+        if zenoh_settings is None or not zenoh_settings.enabled:
+            yield
+            return
+        from service.zenoh_bridge import ZenohBridge  # it imports this module; zenoh is opened only here
+
+        async with ZenohBridge(settings, zenoh_settings, pool, telemetry):
+            yield
 
     app = FastAPI(
         title="Handover planner",
@@ -120,7 +129,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             response = await call_next(request)
         except Exception:
             logger.exception("internal error on %s %s", request.method, request.url.path)
-            response = one(request, 500, "internal_error", "internal server error (logged by the server)")
+            response = error_response(request, INTERNAL.status, INTERNAL.kind, INTERNAL.details)
         telemetry.observe(request, response.status_code, time.perf_counter() - start)
         return response
 
@@ -186,7 +195,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     return app
 
 
-def serve(settings: Settings) -> None:
-    """Run the service with uvicorn until interrupted."""
+def serve(settings: Settings, zenoh_settings: ZenohSettings | None = None) -> None:
+    """Run the service with uvicorn (and zenoh, if enabled) until interrupted."""
     logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=settings.log_level)
+    app = create_app(settings, zenoh_settings)
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level=settings.log_level)

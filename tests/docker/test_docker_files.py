@@ -22,6 +22,8 @@ import service.http
 from service.cli import app as cli
 from service.http import create_app
 from service.settings import Settings
+from service.zenoh_settings import ENV as ZENOH_ENV
+from service.zenoh_settings import ZenohSettings
 from tests.live import LiveServer, loopback_socket
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -145,10 +147,13 @@ def test_compose_builds_this_dockerfile_and_publishes_the_default_port(compose):
 
 def test_compose_settings_are_the_service_settings(compose):
     environment = compose["services"]["planner"]["environment"]
-    names = {Settings.env_name(field) for field in Settings.model_fields}
+    names = {Settings.env_name(field) for field in Settings.model_fields} | set(ZENOH_ENV.values())
     assert set(environment) <= names
-    settings = Settings.from_env(environment)
+    settings = Settings.from_env({k: v for k, v in environment.items() if k not in ZENOH_ENV.values()})
     assert settings.workers == 2 and settings.plan_time_budget_s == 30
+    # The planner joins the compose file's router as a zenoh client.
+    zenoh = ZenohSettings.from_env(environment)
+    assert zenoh.enabled and zenoh.mode == "client" and zenoh.connect == ["tcp/zenoh:7447"]
 
 
 def test_compose_runs_a_zenoh_router_on_its_port(compose):

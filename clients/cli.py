@@ -1,0 +1,131 @@
+"""`handover robot`: the robot side's commands: plan over zenoh, then execute the plan on the PR2 (or print the
+commands). Torch-free, like the rest of `clients`."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Annotated
+
+import typer
+
+from service.zenoh_wire import DEFAULT_ENDPOINT
+
+robot_app = typer.Typer(help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True)
+
+
+class ZenohMode(StrEnum):
+    peer = "peer"
+    client = "client"
+    router = "router"
+
+
+Connect = Annotated[
+    list[str] | None,
+    typer.Option("--connect", help=f"zenoh endpoint of a planner or router; repeatable (default {DEFAULT_ENDPOINT})."),
+]
+Mode = Annotated[ZenohMode, typer.Option("--mode", help="zenoh session mode (client: of a router).")]
+Joints = tuple[float, float, float, float, float, float, float]
+
+
+@robot_app.command("plan")
+def plan(
+    obj: Annotated[str, typer.Option("--object", help="A built-in object (see `handover objects`).")],
+    goal: Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")] = None,
+    robot_id: Annotated[str, typer.Option(help="The robot: prefix of its command keys, and its pub/sub id.")] = "pr2",
+    top_k: Annotated[int, typer.Option(min=1, max=100, help="Plans to ask for; the best executable runs.")] = 3,
+    resolution: Annotated[
+        tuple[float, float] | None,
+        typer.Option(metavar="METRES RADIANS", help="Human and robot grasp grid spacing (default 0.02 0.3927)."),
+    ] = None,
+    region: Annotated[
+        tuple[int, int, int] | None,
+        typer.Option(metavar="NX NY NZ", help="Handover positions per axis (default 3 3 3)."),
+    ] = None,
+    orientations: Annotated[int | None, typer.Option(help="Handover orientations per position (default 32).")] = None,
+    current: Annotated[
+        Joints | None,
+        typer.Option(metavar="Q1 ... Q7", help="The arm's joint values now (default: the next JointState on zenoh)."),
+    ] = None,
+    joint_states: Annotated[
+        str | None, typer.Option(help="Key of the robot's sensor_msgs/JointState JSON (default ROBOT_ID/joint_states).")
+    ] = None,
+    approach: Annotated[float, typer.Option(min=0.0, help="Pre-handover back-off of the tool, metres.")] = 0.1,
+    velocity_scale: Annotated[float, typer.Option(min=0.01, max=1.0, help="Fraction of the velocity limits.")] = 0.5,
+    pubsub: Annotated[bool, typer.Option(help="Publish the request and wait for the plan (no query).")] = False,
+    dry_run: Annotated[bool, typer.Option(help="Print the commands as JSON instead of publishing them.")] = False,
+    timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the plan (and the joint state).")] = 60.0,
+    connect: Connect = None,
+    mode: Mode = ZenohMode.peer,
+) -> None:
+    """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2."""
+    from pydantic import TypeAdapter, ValidationError
+
+    from clients.executor import (
+        JOINT_NAMES,
+        ExecutionError,
+        Keys,
+        Motion,
+        Publication,
+        current_state,
+        prepare,
+        publish,
+    )
+    from clients.messages import JointState
+    from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError, ZenohClient
+    from service.schema import PlanRequest
+
+    fields: dict[str, object] = {"object": obj, "goals": goal or [], "top_k": top_k}
+    if resolution is not None:
+        grid = {"metres": resolution[0], "radians": resolution[1]}
+        fields |= {"human_resolution": grid, "robot_resolution": grid}
+    if region is not None or orientations is not None:
+        fields["region"] = {k: v for k, v in {"counts": region, "orientations": orientations}.items() if v is not None}
+    try:
+        request = PlanRequest.model_validate(fields)
+    except ValidationError as error:
+        message = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+        raise typer.BadParameter(message) from error
+    motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
+    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode.value, timeout_s=timeout) as client:
+        try:
+            response = client.submit(request, robot_id).result(timeout) if pubsub else client.plan(request)
+            if current is None:
+                state = current_state(client.session, joint_states or f"{robot_id}/joint_states", timeout)
+            else:
+                state = JointState(name=list(JOINT_NAMES), position=list(current))
+        except (ServiceError, NoPlannerError, PlannerTimeoutError, TimeoutError) as error:
+            typer.echo(f"Error: {error}", err=True)
+            raise typer.Exit(1) from error
+        problems = [] if response.plans else [response.reason or "no plan"]
+        for candidate in response.plans:
+            try:
+                publications = prepare(candidate, state, motion, Keys.of(robot_id))
+            except ExecutionError as error:
+                problems.append(f"plan {candidate.rank}: {error}")
+                continue
+            arrival = publications[-1].after_s - motion.release_delay_s
+            typer.echo(
+                f"plan {candidate.rank} ({candidate.robot_grasp}, expected cost {candidate.expected_total_cost:.3f}):"
+                f" {arrival:.1f} s to the handover, then the gripper opens",
+                err=True,
+            )
+            if dry_run:
+                typer.echo(TypeAdapter(list[Publication]).dump_json(publications, indent=2).decode())
+            else:
+                publish(client.session, publications)
+            return
+    typer.echo(f"Error: no executable plan: {'; '.join(problems)}", err=True)
+    raise typer.Exit(1)
+
+
+@robot_app.command()
+def planners(connect: Connect = None, mode: Mode = ZenohMode.peer) -> None:
+    """List the planners running now (their zenoh liveliness tokens), one instance a line."""
+    from clients.zenoh import ZenohClient
+
+    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode.value) as client:
+        found = client.planners()
+    if not found:
+        typer.echo("no planner answered", err=True)
+        raise typer.Exit(1)
+    typer.echo("\n".join(found))

@@ -1,0 +1,92 @@
+"""ROS message shapes of the robot side, as pydantic models (sent on zenoh as JSON), with ROS 1's field names:
+`trajectory_msgs/JointTrajectory`, `pr2_controllers_msgs/Pr2GripperCommand` and `sensor_msgs/JointState`.
+Pure pydantic (no torch, no numpy)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from service.schema import FiniteFloat
+
+NANOS = 1_000_000_000
+
+
+class Message(BaseModel):
+    """Unknown fields are refused, as in the wire schema."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Duration(Message):
+    """A ROS duration, or a time since the epoch (the same two fields): whole seconds and nanoseconds."""
+
+    secs: Annotated[int, Field(ge=0)] = 0
+    nsecs: Annotated[int, Field(ge=0, lt=NANOS)] = 0
+
+    @classmethod
+    def from_seconds(cls, seconds: float) -> Duration:
+        nanos = round(seconds * NANOS)
+        return cls(secs=nanos // NANOS, nsecs=nanos % NANOS)
+
+    def to_seconds(self) -> float:
+        return self.secs + self.nsecs / NANOS
+
+
+class Header(Message):
+    """`std_msgs/Header`; a zero stamp on a trajectory means "start now"."""
+
+    seq: Annotated[int, Field(ge=0)] = 0
+    stamp: Duration = Duration()
+    frame_id: str = ""
+
+
+class JointTrajectoryPoint(Message):
+    """Positions (rad), velocities (rad/s) and accelerations (rad/s^2) of every joint, at `time_from_start`."""
+
+    positions: list[FiniteFloat]
+    velocities: list[FiniteFloat] = []
+    accelerations: list[FiniteFloat] = []
+    effort: list[FiniteFloat] = []
+    time_from_start: Duration
+
+
+class JointTrajectory(Message):
+    """`trajectory_msgs/JointTrajectory`: the points' values are in the order of `joint_names`."""
+
+    header: Header = Header()
+    joint_names: list[str]
+    points: list[JointTrajectoryPoint]
+
+
+class Pr2GripperCommand(Message):
+    """`pr2_controllers_msgs/Pr2GripperCommand`: the gap between the fingers (m) and the largest effort (N;
+    negative for no limit)."""
+
+    position: FiniteFloat
+    max_effort: FiniteFloat
+
+
+class JointState(Message):
+    """`sensor_msgs/JointState`: any joints of the robot, in any order (values may be NaN where unknown)."""
+
+    header: Header = Header()
+    name: list[str]
+    position: list[float]
+    velocity: list[float] = []
+    effort: list[float] = []
+
+    @model_validator(mode="after")
+    def _one_position_per_name(self) -> JointState:
+        if len(self.position) != len(self.name):
+            raise ValueError(f"{len(self.name)} names but {len(self.position)} positions")
+        return self
+
+    def positions(self, names: tuple[str, ...]) -> list[float]:
+        """The positions of `names`, in that order; KeyError naming a joint the state lacks."""
+        by_name = dict(zip(self.name, self.position, strict=True))
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise KeyError(f"the joint state has no position of {missing}")
+        return [by_name[n] for n in names]

@@ -1,0 +1,211 @@
+"""The robot-side client of the planning service over zenoh: queries (plan, evaluate) and pub/sub (submit).
+
+Results are the wire schema's models; an error answer raises `ServiceError` with its status and `ErrorBody`, as
+the HTTP client does. A query that no planner answers (none is running, or the one asked went away before
+answering) is retried with exponential backoff, then raises `NoPlannerError`; no answer within `timeout_s`
+raises `PlannerTimeoutError` and is not retried (the planner may still be computing it). Queries ask for one
+answer: `QueryTarget.BEST_MATCHING` delivers them to one of the planners (they declare complete queryables).
+This module imports zenoh, pydantic and the wire modules only, never torch.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from collections.abc import Sequence
+from concurrent.futures import Future
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import zenoh
+from pydantic import BaseModel, ValidationError
+
+from service.schema import ErrorBody, EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.zenoh_wire import (
+    ALIVE,
+    DEFAULT_ENDPOINT,
+    EVALUATE_KEY,
+    PLAN_KEY,
+    PLANS,
+    Mode,
+    chunk,
+    plan_key,
+    request_key,
+    session_config,
+    status_of,
+)
+
+JSON = "application/json"
+M = TypeVar("M", bound=BaseModel)
+logger = logging.getLogger("clients.zenoh")
+
+
+class ServiceError(Exception):
+    """The planner answered with an error: `status_code` (HTTP's statuses), `body` (its `ErrorBody`, or None if
+    the answer was not one) and the raw `text`."""
+
+    def __init__(self, status_code: int, body: ErrorBody | None, text: str):
+        self.status_code, self.body, self.text = status_code, body, text
+        if body is None:
+            message = text[:200]
+        else:
+            message = "; ".join(f"{'.'.join(map(str, d.loc)) or '-'}: {d.msg}" for d in body.detail)
+        super().__init__(f"zenoh {status_code}: {message}")
+
+    @classmethod
+    def from_answer(cls, status_code: int, payload: bytes) -> ServiceError:
+        try:
+            body: ErrorBody | None = ErrorBody.model_validate_json(payload)
+        except ValidationError:
+            body = None
+        return cls(status_code, body, payload.decode(errors="replace"))
+
+
+class NoPlannerError(ConnectionError):
+    """No planner answered, after every retry."""
+
+
+class PlannerTimeoutError(TimeoutError):
+    """A planner took the query but gave no answer within the client's timeout."""
+
+
+@dataclass(frozen=True)
+class Retry:
+    """`retries` more tries when no planner answers, waiting `backoff_s * 2**n` (at most `max_backoff_s`)."""
+
+    retries: int = 5
+    backoff_s: float = 0.2
+    max_backoff_s: float = 5.0
+
+    def delay(self, attempt: int) -> float:
+        return min(self.max_backoff_s, self.backoff_s * 2**attempt)
+
+
+def answer(model: type[M], status: int | None, payload: bytes) -> M:
+    """The response model of a 200 answer; ServiceError for any other."""
+    if status == 200:
+        return model.model_validate_json(payload)
+    raise ServiceError.from_answer(status or 0, payload)
+
+
+def matching(publisher: zenoh.Publisher) -> bool:
+    """Whether any subscriber matches (the stubs say `matching_status` is a bool; it is a `MatchingStatus`)."""
+    status: Any = publisher.matching_status
+    return bool(status.matching)
+
+
+class ZenohClient:
+    """A blocking client: `with ZenohClient(["tcp/127.0.0.1:7447"]) as client: client.plan(PlanRequest(...))`.
+
+    Its session is a peer connecting to `connect` and listening on `listen` (none by default), or a client of a
+    router with `mode="client"`; multicast scouting is off. Open it after any fork, in the process that uses it.
+    """
+
+    def __init__(
+        self,
+        connect: Sequence[str] = (DEFAULT_ENDPOINT,),
+        *,
+        mode: Mode = "peer",
+        listen: Sequence[str] = (),
+        timeout_s: float = 60.0,
+        retry: Retry = Retry(),
+    ):
+        self.timeout_s, self.retry = timeout_s, retry
+        self.session = zenoh.open(session_config(mode, listen, connect))
+        self._lock = threading.Lock()
+        self._subscribers: dict[str, zenoh.Subscriber[None]] = {}
+        self._pending: dict[str, Future[PlanResponse]] = {}
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        """Query `handover/v1/plan`: the ranked plans."""
+        return self.query(PLAN_KEY, request.model_dump_json().encode(), PlanResponse)
+
+    def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
+        """Query `handover/v1/evaluate`: one candidate in full detail."""
+        return self.query(EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
+
+    def query(self, key: str, payload: bytes, model: type[M]) -> M:
+        """Send `payload` (JSON bytes) to the planner on `key` and read its answer as `model`."""
+        for attempt in range(self.retry.retries + 1):
+            replies = self.session.get(
+                key,
+                payload=payload,
+                encoding=JSON,
+                target=zenoh.QueryTarget.BEST_MATCHING,
+                consolidation=zenoh.ConsolidationMode.NONE,
+                timeout=self.timeout_s,
+            )
+            reply = next(replies, None)
+            if reply is not None:
+                result = reply.result
+                status = status_of(result.encoding)
+                if isinstance(result, zenoh.ReplyError) and status is None:  # zenoh's own: its query timeout
+                    raise PlannerTimeoutError(f"no answer on {key} within {self.timeout_s:g} s ({result.payload})")
+                return answer(model, status, result.payload.to_bytes())
+            if attempt < self.retry.retries:
+                delay = self.retry.delay(attempt)
+                logger.warning("no planner answered on %s; retrying in %.2f s", key, delay)
+                time.sleep(delay)
+        raise NoPlannerError(f"no planner answered on {key} in {self.retry.retries + 1} tries")
+
+    def submit(self, request: PlanRequest, robot_id: str, request_id: str | None = None) -> Future[PlanResponse]:
+        """Publish a plan request on `handover/v1/requests/{robot_id}/{request_id}` (a random id by default) and
+        return at once: the future resolves with the plan published on `handover/v1/plans/{robot_id}/{request_id}`
+        (or raises ServiceError). While no planner subscribes, retries as `query` does, then NoPlannerError."""
+        request_id = uuid.uuid4().hex if request_id is None else chunk("request_id", request_id)
+        future: Future[PlanResponse] = Future()
+        key, answer_key = request_key(robot_id, request_id), plan_key(robot_id, request_id)
+        with self._lock:
+            if robot_id not in self._subscribers:
+                self._subscribers[robot_id] = self.session.declare_subscriber(f"{PLANS}/{robot_id}/*", self._on_plan)
+            self._pending[answer_key] = future
+        publisher = self.session.declare_publisher(key, encoding=JSON)
+        try:
+            for attempt in range(self.retry.retries + 1):
+                if matching(publisher):
+                    publisher.put(request.model_dump_json())
+                    return future
+                if attempt < self.retry.retries:
+                    delay = self.retry.delay(attempt)
+                    logger.warning("no planner subscribes to %s; retrying in %.2f s", key, delay)
+                    time.sleep(delay)
+        finally:
+            publisher.undeclare()
+        with self._lock:
+            del self._pending[answer_key]
+        raise NoPlannerError(f"no planner subscribed to {key} in {self.retry.retries + 1} tries")
+
+    def _on_plan(self, sample: zenoh.Sample) -> None:
+        """On zenoh's thread: resolve the future of a pending request (answers to others are not ours)."""
+        with self._lock:
+            future = self._pending.pop(str(sample.key_expr), None)
+        if future is None:
+            return
+        try:
+            future.set_result(answer(PlanResponse, status_of(sample.encoding), sample.payload.to_bytes()))
+        except (ServiceError, ValidationError) as error:
+            future.set_exception(error)
+
+    def planners(self, timeout_s: float = 1.0) -> list[str]:
+        """The instances of the planners running now (their liveliness tokens `handover/v1/alive/{instance}`)."""
+        replies = self.session.liveliness().get(f"{ALIVE}/*", timeout=timeout_s)
+        return sorted(str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None)
+
+    def close(self) -> None:
+        """Undeclare the subscribers, cancel the pending futures and close the session."""
+        with self._lock:
+            subscribers, self._subscribers = list(self._subscribers.values()), {}
+            pending, self._pending = list(self._pending.values()), {}
+        for subscriber in subscribers:
+            subscriber.undeclare()
+        for future in pending:
+            future.cancel()
+        self.session.close()
+
+    def __enter__(self) -> ZenohClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

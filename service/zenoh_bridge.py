@@ -1,0 +1,176 @@
+"""The zenoh adapter: queryables for plans and evaluations, a subscriber for published plan requests, and a
+liveliness token, over `service.api`, with the HTTP adapter's admission limits, time budget and compute pool.
+
+One session per process, opened in the app's lifespan (so after any fork of a process manager). zenoh runs
+callbacks on its own threads: they only hand the query or sample to the event loop, where it is parsed, admitted
+and computed on the pool, then answered on the queryable's own key (never the query's, which may be a glob).
+Closing undeclares the token, queryables and subscriber first, lets the requests in flight answer, then closes
+the session, so a process never hangs at exit.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import Awaitable, Callable, Coroutine
+from functools import partial
+from typing import Any, Protocol, TypeVar
+
+import anyio
+import zenoh
+from prometheus_client import Counter
+from pydantic import BaseModel
+
+from service import api
+from service.errors import INTERNAL, error_reply, one, parse_body
+from service.http import ONE_POSE, admit
+from service.schema import EvaluateRequest, PlanRequest
+from service.settings import Settings
+from service.telemetry import Telemetry
+from service.zenoh_settings import ZenohSettings
+from service.zenoh_wire import (
+    EVALUATE_KEY,
+    PLAN_KEY,
+    PLANS,
+    REQUESTS,
+    REQUESTS_SUBSCRIPTION,
+    alive_key,
+    encoding,
+    session_config,
+)
+
+T = TypeVar("T")
+Compute = Callable[[bytes, float], Awaitable[BaseModel]]
+Job = Callable[[], Coroutine[Any, Any, None]]
+SHUTTING_DOWN = one(503, "shutting_down", "the planner is shutting down; ask another one or try again")
+logger = logging.getLogger("service.zenoh")
+
+
+class Pool(Protocol):
+    """What the bridge needs of the app's compute pool (`service.http.ComputePool`)."""
+
+    async def run(self, job: Callable[[], T], deadline: float) -> T: ...
+
+
+class Declared(Protocol):
+    """A queryable, subscriber or liveliness token."""
+
+    def undeclare(self) -> Any: ...
+
+
+class ZenohBridge:
+    """`async with ZenohBridge(settings, zenoh_settings, pool, telemetry) as bridge:` serves until the block ends."""
+
+    def __init__(self, settings: Settings, zenoh_settings: ZenohSettings, pool: Pool, telemetry: Telemetry):
+        self.settings, self.zenoh_settings, self.pool, self.telemetry = settings, zenoh_settings, pool, telemetry
+        self.answers = Counter(
+            "handover_zenoh_answers",
+            "Answers given over zenoh, by key (plan, evaluate, requests) and status.",
+            ["key", "status"],
+            registry=telemetry.registry,
+        )
+        self.tasks: set[asyncio.Task[None]] = set()
+        self.entities: list[Declared] = []
+        self.closing = False
+
+    async def __aenter__(self) -> ZenohBridge:
+        self.loop = asyncio.get_running_loop()
+        z = self.zenoh_settings
+        config = session_config(z.mode, z.listen, z.connect)
+        self.session = await anyio.to_thread.run_sync(zenoh.open, config)
+        self.instance = str(self.session.zid())
+        declare = self.session.declare_queryable
+        self.entities = [
+            declare(PLAN_KEY, partial(self._on_query, PLAN_KEY, self.plan), complete=True),
+            declare(EVALUATE_KEY, partial(self._on_query, EVALUATE_KEY, self.evaluate), complete=True),
+            self.session.declare_subscriber(REQUESTS_SUBSCRIPTION, self._on_request),
+            self.session.liveliness().declare_token(alive_key(self.instance)),
+        ]
+        logger.info("zenoh %s %s: listen %s, connect %s", z.mode, alive_key(self.instance), z.listen, z.connect)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        self.closing = True
+        for entity in reversed(self.entities):
+            entity.undeclare()
+        await asyncio.sleep(0)  # run the hand-overs scheduled before the undeclarations: they are refused
+        if self.tasks:
+            await asyncio.wait(set(self.tasks))
+        self.session.close()
+        logger.info("zenoh session %s closed", self.instance)
+
+    # Callbacks, on zenoh's threads: no work beyond handing over to the event loop.
+
+    def _on_query(self, key: str, compute: Compute, query: zenoh.Query) -> None:
+        arrival = time.perf_counter()
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        self._hand_over(partial(self._answer_query, query, key, compute, payload, arrival), query)
+
+    def _on_request(self, sample: zenoh.Sample) -> None:
+        if sample.kind != zenoh.SampleKind.PUT:
+            return
+        arrival = time.perf_counter()
+        answer_key = PLANS + str(sample.key_expr).removeprefix(REQUESTS)
+        self._hand_over(partial(self._answer_request, answer_key, sample.payload.to_bytes(), arrival), answer_key)
+
+    def _hand_over(self, job: Job, refuse_to: zenoh.Query | str) -> None:
+        try:
+            self.loop.call_soon_threadsafe(self._start, job, refuse_to)
+        except RuntimeError:  # the event loop is closed
+            self._refuse(refuse_to)
+
+    # On the event loop.
+
+    def _start(self, job: Job, refuse_to: zenoh.Query | str) -> None:
+        if self.closing:
+            self._refuse(refuse_to)
+            return
+        task = asyncio.create_task(job())
+        self.tasks.add(task)
+        task.add_done_callback(self.tasks.discard)
+
+    def _refuse(self, to: zenoh.Query | str) -> None:
+        body, status = SHUTTING_DOWN.body.model_dump_json(), SHUTTING_DOWN.status
+        if isinstance(to, str):
+            self.session.put(to, body, encoding=encoding(status))
+        else:
+            with to:
+                to.reply_err(body, encoding=encoding(status))
+
+    async def _answer_query(self, query: zenoh.Query, key: str, compute: Compute, payload: bytes, at: float) -> None:
+        with query:  # drops the query when answered: the querier's get ends without waiting for its timeout
+            status, text = await self._answer(key, compute, payload, at)
+            if status == 200:
+                query.reply(key, text, encoding=encoding(status))
+            else:
+                query.reply_err(text, encoding=encoding(status))
+
+    async def _answer_request(self, answer_key: str, payload: bytes, at: float) -> None:
+        status, text = await self._answer(REQUESTS, self.plan, payload, at)
+        self.session.put(answer_key, text, encoding=encoding(status))
+
+    async def _answer(self, key: str, compute: Compute, payload: bytes, arrival: float) -> tuple[int, str]:
+        """(status, JSON): the response, or the error body the HTTP adapter gives for the same request."""
+        try:
+            status, text = 200, (await compute(payload, arrival + self.settings.plan_time_budget_s)).model_dump_json()
+        except Exception as error:
+            reply = error_reply(error, self.settings)
+            if reply is None:
+                logger.exception("internal error on zenoh %s", key)
+                reply = INTERNAL
+            status, text = reply.status, reply.body.model_dump_json()
+        self.answers.labels(key.rsplit("/", 1)[-1], str(status)).inc()
+        return status, text
+
+    async def plan(self, payload: bytes, deadline: float) -> BaseModel:
+        request = parse_body(PlanRequest, payload)
+        admit(request, request.region, self.settings)
+        response = await self.pool.run(lambda: api.run_plan(request, deadline), deadline)
+        self.telemetry.candidates.inc(response.candidates)
+        return response
+
+    async def evaluate(self, payload: bytes, deadline: float) -> BaseModel:
+        request = parse_body(EvaluateRequest, payload)
+        admit(request, ONE_POSE, self.settings)
+        return await self.pool.run(lambda: api.run_evaluate(request), deadline)

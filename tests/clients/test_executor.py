@@ -1,0 +1,152 @@
+"""The PR2 executor: its arm data against `kinematics.pr2`, the configuration checks, and the trajectory."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from clients import executor
+from clients.executor import (
+    JOINT_NAMES,
+    LOWER,
+    OPEN,
+    UPPER,
+    VELOCITY_LIMITS,
+    ExecutionError,
+    Keys,
+    Motion,
+    check_configuration,
+    forward,
+    prepare,
+)
+from clients.messages import Duration, JointState, JointTrajectory
+from kinematics import pr2 as pr2_model
+from kinematics.pr2 import TORSO_LIFT_XYZ
+from service.api import run_plan
+from service.schema import Plan, PlanRequest
+from tests.zenoh_live import TINY_PLAN
+
+REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]  # a configuration well inside the limits
+# The PR2's state as a robot publishes it: more joints than the arm's, in another order.
+STATE = JointState(name=["torso_lift_joint", *reversed(JOINT_NAMES)], position=[0.2, *reversed(REST)])
+MOTION = Motion()
+
+
+@pytest.fixture(scope="module")
+def plan() -> Plan:
+    return run_plan(PlanRequest.model_validate(TINY_PLAN)).plans[0]
+
+
+def within_limits(q: np.ndarray) -> bool:
+    return bool(((q >= LOWER) & (q <= UPPER)).all())
+
+
+def arm(publications: list[executor.Publication]) -> JointTrajectory:
+    message = publications[0].message
+    assert isinstance(message, JointTrajectory)
+    return message
+
+
+def test_the_arm_data_are_the_kinematic_models(pr2):
+    assert [(n, xyz, axis, lim, v) for n, _, xyz, axis, lim, v in pr2_model.RIGHT_ARM] == list(executor.RIGHT_ARM)
+    assert executor.TOOL_OFFSET == pr2_model.TOOL_OFFSET and tuple(pr2.joint_names) == JOINT_NAMES
+
+
+def test_forward_kinematics_and_jacobian_match_the_torch_model(pr2):
+    generator = np.random.default_rng(0)
+    low, high = np.where(np.isfinite(LOWER), LOWER, -math.pi), np.where(np.isfinite(UPPER), UPPER, math.pi)
+    base_T_torso = np.eye(4)
+    x, y, z = TORSO_LIFT_XYZ
+    base_T_torso[:3, 3] = (x, y, z + pr2.torso)
+    for q in generator.uniform(low, high, size=(20, 7)):
+        pose, jacobian = forward(q)
+        reference = pr2.forward(torch.tensor(q[None], dtype=torch.float64))[0].numpy()
+        np.testing.assert_allclose(base_T_torso @ pose, reference, atol=1e-6)  # the torch chain's origins: float32
+        step = 1e-7
+        for i in range(7):
+            moved, _ = forward(q + step * np.eye(7)[i])
+            np.testing.assert_allclose((moved[:3, 3] - pose[:3, 3]) / step, jacobian[:3, i], atol=1e-5)
+
+
+def test_configuration_checks():
+    names = list(JOINT_NAMES)
+    wrapped = check_configuration(names, [*REST[:4], 4.0, REST[5], -7.0], "q")
+    assert wrapped[4] == pytest.approx(4.0 - 2 * math.pi) and wrapped[6] == pytest.approx(-7.0 + 2 * math.pi)
+    problems = {
+        "finite": (names, [math.nan, *REST[1:]]),
+        "7 finite": (names, REST[:6]),
+        "expected the joints": (list(reversed(names)), REST),
+        "r_elbow_flex_joint = 0.1000 not in": (names, [*REST[:3], 0.1, *REST[4:]]),
+    }
+    for message, (joints, q) in problems.items():
+        with pytest.raises(ExecutionError, match=message):
+            check_configuration(joints, q, "q")
+    edge = check_configuration(names, [*REST[:3], 1e-7, *REST[4:]], "q")  # within the slack: clipped
+    assert edge[3] == 0.0
+
+
+def test_the_trajectory_goes_from_the_current_state_through_the_pre_handover_pose_to_the_plan(plan):
+    publications = prepare(plan, STATE)
+    trajectory = arm(publications)
+    assert trajectory.joint_names == list(JOINT_NAMES)
+    positions = np.array([p.positions for p in trajectory.points])
+    velocities = np.array([p.velocities for p in trajectory.points])
+    accelerations = np.array([p.accelerations for p in trajectory.points])
+    times = np.array([p.time_from_start.to_seconds() for p in trajectory.points])
+    assert times[0] == 0.0 and (np.diff(times) > 0).all() and (np.diff(times) <= MOTION.point_spacing_s + 1e-9).all()
+    np.testing.assert_allclose(positions[0], REST)
+    assert not velocities[0].any() and not velocities[-1].any()
+    goal = np.array(plan.robot_q)
+    np.testing.assert_allclose(executor.wrap(positions[-1]), goal, atol=1e-9)
+    assert all(within_limits(q) for q in positions)
+    assert (np.abs(velocities) <= MOTION.velocity_scale * VELOCITY_LIMITS + 1e-9).all()
+    assert (np.abs(np.diff(positions, axis=0)) <= np.diff(times)[:, None] * VELOCITY_LIMITS).all()
+    assert (np.abs(accelerations) <= MOTION.acceleration + 1e-9).all()
+    # The pre-handover pose: the one stop between the ends, with the tool backed off along its approach axis.
+    stops = [i for i in range(1, len(times) - 1) if not velocities[i].any()]
+    assert len(stops) == 1
+    handover, _ = forward(goal)
+    before, _ = forward(positions[stops[0]])
+    np.testing.assert_allclose(before[:3, 3], handover[:3, 3] - MOTION.approach_m * handover[:3, 0], atol=1e-4)
+    np.testing.assert_allclose(before[:3, :3], handover[:3, :3], atol=1e-3)
+    release = publications[1]
+    assert (
+        [p.key for p in publications]
+        == [Keys().arm, Keys().gripper]
+        == [
+            "pr2/r_arm_controller/command",
+            "pr2/r_gripper_controller/command",
+        ]
+    )
+    assert release.message == OPEN and release.after_s == pytest.approx(times[-1] + MOTION.release_delay_s)
+
+
+def test_continuous_joints_turn_the_short_way(plan):
+    goal = plan.robot_q
+    assert goal is not None
+    start = [*goal[:4], goal[4] + 2 * math.pi - 0.2, *goal[5:]]  # the forearm roll 0.2 rad short of a full turn
+    state = JointState(name=list(JOINT_NAMES), position=start)
+    trajectory = arm(prepare(plan, state, Motion(approach_m=0.0)))
+    rolls = [p.positions[4] for p in trajectory.points]
+    assert rolls[0] == pytest.approx(executor.wrap(np.array(start))[4])
+    assert max(rolls) - min(rolls) == pytest.approx(0.2, abs=1e-9)
+    np.testing.assert_allclose(executor.wrap(np.array(trajectory.points[-1].positions)), goal, atol=1e-9)
+
+
+def test_unusable_plans_and_states_are_refused(plan):
+    with pytest.raises(ExecutionError, match="no PR2 configuration"):
+        prepare(plan.model_copy(update={"robot_q": None}), STATE)
+    with pytest.raises(ExecutionError, match="no position of"):
+        prepare(plan, JointState(name=list(JOINT_NAMES[:6]), position=REST[:6]))
+    with pytest.raises(ExecutionError, match="the current joint state: outside the joint limits"):
+        prepare(plan, JointState(name=list(JOINT_NAMES), position=[1.0, *REST[1:]]))
+    with pytest.raises(ValueError, match="7 names but 6 positions"):
+        JointState(name=list(JOINT_NAMES), position=REST[:6])
+
+
+def test_durations_are_whole_seconds_and_nanoseconds():
+    assert Duration.from_seconds(2.75) == Duration(secs=2, nsecs=750_000_000)
+    assert Duration.from_seconds(1.9999999999).to_seconds() == 2.0

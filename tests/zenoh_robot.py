@@ -1,0 +1,182 @@
+"""Robot-side scenarios of the zenoh tests, each run in its own interpreter by `tests.zenoh_live`:
+
+    python -m tests.zenoh_robot SCENARIO '[ARGS as JSON]'
+
+Each opens a `ZenohClient` (a peer connecting to the planners' endpoints), prints its result as one JSON line
+last, and closes the client before it returns.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import subprocess
+import sys
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import zenoh
+
+from clients.executor import JOINT_NAMES, Keys
+from clients.messages import JointState
+from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
+from service.schema import EvaluateRequest, PlanRequest, PlanResponse
+from service.zenoh_wire import PLAN_KEY, session_config, status_of
+from tests.zenoh_live import HANDOVER, endpoint, free_port
+
+QUICK_RETRY = Retry(retries=100, backoff_s=0.05, max_backoff_s=0.5)
+
+
+class Retries(logging.Handler):
+    """Counts the client's warnings that it retries."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.count = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.count += "retrying" in record.getMessage()
+
+
+def outcome(call: Callable[[], Any]) -> dict[str, Any]:
+    """{"ok": the response as JSON} or {"status", "body"} of a ServiceError."""
+    try:
+        return {"ok": call().model_dump(mode="json")}
+    except ServiceError as error:
+        return {"status": error.status_code, "body": None if error.body is None else error.body.model_dump()}
+
+
+def round_trip(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
+    """A plan, then an evaluation of its best candidate, and the planners' instances."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        request = PlanRequest.model_validate(plan)
+        response = client.plan(request)
+        best = response.plans[0]
+        evaluation = client.evaluate(
+            EvaluateRequest(
+                **request.model_dump(include={"object", "goals", "human_resolution", "robot_resolution"}),
+                world_T_object=best.world_T_object,
+                object_T_tool=best.object_T_tool,
+            )
+        )
+        return {
+            "plan": response.model_dump(mode="json"),
+            "evaluation": evaluation.model_dump(mode="json"),
+            "planners": client.planners(),
+        }
+
+
+def raw_queries(endpoints: list[str], payloads: list[str]) -> list[dict[str, Any]]:
+    """Each payload (text, sent as is) to `handover/v1/plan`, in turn."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        return [outcome(lambda p=p: client.query(PLAN_KEY, p.encode(), PlanResponse)) for p in payloads]
+
+
+def pubsub(endpoints: list[str], robot_id: str, plans: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Submit every plan request at once, then wait for each answer."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY) as client:
+        futures = [client.submit(PlanRequest.model_validate(p), robot_id, f"request-{i}") for i, p in enumerate(plans)]
+        return [outcome(lambda f=f: f.result(timeout=60)) for f in futures]
+
+
+def timeout(endpoints: list[str], plan: dict[str, Any], timeout_s: float) -> str:
+    """A query with a client timeout shorter than the plan takes: the error's type."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=timeout_s) as client:
+        try:
+            client.plan(PlanRequest.model_validate(plan))
+        except PlannerTimeoutError as error:
+            return type(error).__name__
+        return "answered"
+
+
+def nobody(endpoints: list[str], plan: dict[str, Any]) -> list[str]:
+    """A query and a published request where no planner runs, with two quick retries: the errors' types."""
+    with ZenohClient(endpoints, retry=Retry(retries=2, backoff_s=0.01)) as client:
+        request = PlanRequest.model_validate(plan)
+        errors = []
+        for call in (lambda: client.plan(request), lambda: client.submit(request, "pr2")):
+            try:
+                call()
+            except NoPlannerError as error:
+                errors.append(type(error).__name__)
+        return errors
+
+
+def share_keys(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
+    """With several planners: their instances, how many answer one query of the client's kind and one to all,
+    and the client's answer."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        payload = PlanRequest.model_validate(plan).model_dump_json()
+
+        def answers(target: zenoh.QueryTarget) -> list[int | None]:
+            none = zenoh.ConsolidationMode.NONE  # the default would merge the answers: they share a key
+            replies = client.session.get(PLAN_KEY, payload=payload, target=target, consolidation=none, timeout=60)
+            return [status_of(r.result.encoding) for r in replies]
+
+        return {
+            "planners": client.planners(),
+            "best_matching": answers(zenoh.QueryTarget.BEST_MATCHING),
+            "all": answers(zenoh.QueryTarget.ALL),
+            "plans": len(client.plan(PlanRequest.model_validate(plan)).plans),
+        }
+
+
+def controllers(endpoints: list[str], current: list[float], cli_args: list[str]) -> dict[str, Any]:
+    """A stand-in for the PR2: a peer listening on its own endpoint that publishes the arm's joint state (at
+    `current`) and records the commands that `handover robot plan CLI_ARGS`, connected to it and the planners,
+    sends; with the command's exit code and error output."""
+    here = endpoint(free_port())
+    session = zenoh.open(session_config("peer", [here], []))
+    received: dict[str, list[Any]] = {}
+    keys = Keys()
+
+    def record(sample: zenoh.Sample) -> None:
+        received.setdefault(str(sample.key_expr), []).append(json.loads(sample.payload.to_bytes()))
+
+    subscribers = [session.declare_subscriber(key, record) for key in (keys.arm, keys.gripper)]
+    state = JointState(name=["torso_lift_joint", *JOINT_NAMES], position=[0.2, *current]).model_dump_json()
+    stop = threading.Event()
+
+    def publish_state() -> None:
+        while not stop.wait(0.05):
+            session.put("pr2/joint_states", state)
+
+    publisher = threading.Thread(target=publish_state)
+    publisher.start()
+    connect = [arg for e in [*endpoints, here] for arg in ("--connect", e)]
+    command = [HANDOVER, "robot", "plan", *cli_args, *connect]
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    finally:
+        stop.set()
+        publisher.join()
+        for subscriber in subscribers:
+            subscriber.undeclare()
+        session.close()
+    return {"returncode": result.returncode, "stderr": result.stderr, "received": received}
+
+
+def across_restart(endpoints: list[str], plan: dict[str, Any], slow_plan: dict[str, Any]) -> dict[str, Any]:
+    """A plan; once told on stdin (the planner is down by then), a plan that waits for the planner's restart,
+    with how many times the client retried and the planners it saw before asking; once told again, a slow plan
+    (the planner is told to stop while it computes it)."""
+    retries = Retries()
+    logging.getLogger("clients.zenoh").addHandler(retries)
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        request = PlanRequest.model_validate(plan)
+        print(json.dumps({"first": len(client.plan(request).plans)}), flush=True)
+        sys.stdin.readline()
+        planners_before = client.planners()
+        second = len(client.plan(request).plans)
+        print(json.dumps({"second": second, "retries": retries.count, "planners_before": planners_before}), flush=True)
+        sys.stdin.readline()
+        return {"slow": outcome(lambda: client.plan(PlanRequest.model_validate(slow_plan)))}
+
+
+SCENARIOS: dict[str, Callable[..., Any]] = {
+    f.__name__: f for f in (round_trip, raw_queries, pubsub, timeout, nobody, share_keys, controllers, across_restart)
+}
+
+if __name__ == "__main__":
+    print(json.dumps(SCENARIOS[sys.argv[1]](*json.loads(sys.argv[2]))), flush=True)
