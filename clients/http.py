@@ -17,6 +17,7 @@ import anyio
 import httpx
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from clients.retry import Retry
 from service.schema import (
     ErrorBody,
     EvaluateRequest,
@@ -53,18 +54,6 @@ class ServiceError(Exception):
         except ValidationError:
             body = None
         return cls(response.status_code, body, response.text)
-
-
-@dataclass(frozen=True)
-class Retry:
-    """`retries` more tries after a connection failure, waiting `backoff_s * 2**n` (at most `max_backoff_s`)."""
-
-    retries: int = 3
-    backoff_s: float = 0.2
-    max_backoff_s: float = 5.0
-
-    def delay(self, attempt: int) -> float:
-        return min(self.max_backoff_s, self.backoff_s * 2**attempt)
 
 
 @dataclass(frozen=True)

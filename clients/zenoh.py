@@ -16,12 +16,12 @@ import time
 import uuid
 from collections.abc import Sequence
 from concurrent.futures import Future
-from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import zenoh
 from pydantic import BaseModel, ValidationError
 
+from clients.retry import Retry
 from service.schema import ErrorBody, EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
 from service.zenoh_wire import (
     ALIVE,
@@ -71,18 +71,6 @@ class PlannerTimeoutError(TimeoutError):
     """A planner took the query but gave no answer within the client's timeout."""
 
 
-@dataclass(frozen=True)
-class Retry:
-    """`retries` more tries when no planner answers, waiting `backoff_s * 2**n` (at most `max_backoff_s`)."""
-
-    retries: int = 5
-    backoff_s: float = 0.2
-    max_backoff_s: float = 5.0
-
-    def delay(self, attempt: int) -> float:
-        return min(self.max_backoff_s, self.backoff_s * 2**attempt)
-
-
 def answer(model: type[M], status: int | None, payload: bytes) -> M:
     """The response model of a 200 answer; ServiceError for any other."""
     if status == 200:
@@ -110,7 +98,7 @@ class ZenohClient:
         mode: Mode = "peer",
         listen: Sequence[str] = (),
         timeout_s: float = 60.0,
-        retry: Retry = Retry(),
+        retry: Retry = Retry(retries=5),
     ):
         self.timeout_s, self.retry = timeout_s, retry
         self.session = zenoh.open(session_config(mode, listen, connect))
