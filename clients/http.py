@@ -15,11 +15,11 @@ from urllib.parse import quote
 
 import anyio
 import httpx
-from pydantic import BaseModel, TypeAdapter, ValidationError
+from pydantic import BaseModel, TypeAdapter
 
+from clients.errors import ServiceError
 from clients.retry import Retry
 from service.schema import (
-    ErrorBody,
     EvaluateRequest,
     EvaluateResponse,
     HealthStatus,
@@ -33,27 +33,6 @@ DEFAULT_URL = "http://127.0.0.1:8000"
 RETRIED = (httpx.NetworkError, httpx.ConnectTimeout, httpx.RemoteProtocolError)
 T = TypeVar("T")
 M = TypeVar("M", bound=BaseModel)
-
-
-class ServiceError(Exception):
-    """The service answered with an error status: `status_code`, `body` (its `ErrorBody`, or None when the
-    answer was not one, e.g. from a proxy) and the raw `text`."""
-
-    def __init__(self, status_code: int, body: ErrorBody | None, text: str):
-        self.status_code, self.body, self.text = status_code, body, text
-        if body is None:
-            message = text[:200]
-        else:
-            message = "; ".join(f"{'.'.join(map(str, d.loc)) or '-'}: {d.msg}" for d in body.detail)
-        super().__init__(f"HTTP {status_code}: {message}")
-
-    @classmethod
-    def from_response(cls, response: httpx.Response) -> ServiceError:
-        try:
-            body: ErrorBody | None = ErrorBody.model_validate_json(response.content)
-        except ValidationError:
-            body = None
-        return cls(response.status_code, body, response.text)
 
 
 @dataclass(frozen=True)
@@ -80,7 +59,7 @@ class Call(Generic[T]):
 
     def result(self, response: httpx.Response) -> T:
         if not response.is_success:
-            raise ServiceError.from_response(response)
+            raise ServiceError.from_payload(response.status_code, response.content, "HTTP")
         return self.parse(response)
 
 

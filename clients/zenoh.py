@@ -21,8 +21,9 @@ from typing import Any, TypeVar
 import zenoh
 from pydantic import BaseModel, ValidationError
 
+from clients.errors import ServiceError
 from clients.retry import Retry
-from service.schema import ErrorBody, EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.schema import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
 from service.zenoh_wire import (
     ALIVE,
     DEFAULT_ENDPOINT,
@@ -42,27 +43,6 @@ M = TypeVar("M", bound=BaseModel)
 logger = logging.getLogger("clients.zenoh")
 
 
-class ServiceError(Exception):
-    """The planner answered with an error: `status_code` (HTTP's statuses), `body` (its `ErrorBody`, or None if
-    the answer was not one) and the raw `text`."""
-
-    def __init__(self, status_code: int, body: ErrorBody | None, text: str):
-        self.status_code, self.body, self.text = status_code, body, text
-        if body is None:
-            message = text[:200]
-        else:
-            message = "; ".join(f"{'.'.join(map(str, d.loc)) or '-'}: {d.msg}" for d in body.detail)
-        super().__init__(f"zenoh {status_code}: {message}")
-
-    @classmethod
-    def from_answer(cls, status_code: int, payload: bytes) -> ServiceError:
-        try:
-            body: ErrorBody | None = ErrorBody.model_validate_json(payload)
-        except ValidationError:
-            body = None
-        return cls(status_code, body, payload.decode(errors="replace"))
-
-
 class NoPlannerError(ConnectionError):
     """No planner answered, after every retry."""
 
@@ -75,7 +55,7 @@ def answer(model: type[M], status: int | None, payload: bytes) -> M:
     """The response model of a 200 answer; ServiceError for any other."""
     if status == 200:
         return model.model_validate_json(payload)
-    raise ServiceError.from_answer(status or 0, payload)
+    raise ServiceError.from_payload(status or 0, payload, "zenoh")
 
 
 def matching(publisher: zenoh.Publisher) -> bool:

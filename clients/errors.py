@@ -1,0 +1,28 @@
+"""The error a client raises when the service answers with an error, over HTTP or zenoh alike."""
+
+from __future__ import annotations
+
+from pydantic import ValidationError
+
+from service.schema import ErrorBody
+
+
+class ServiceError(Exception):
+    """The service answered with an error: `status_code` (HTTP's statuses, over zenoh too), `body` (its
+    `ErrorBody`, or None when the answer was not one, e.g. from a proxy) and the raw `text`."""
+
+    def __init__(self, status_code: int, body: ErrorBody | None, text: str, transport: str = "HTTP"):
+        self.status_code, self.body, self.text = status_code, body, text
+        if body is None:
+            message = text[:200]
+        else:
+            message = "; ".join(f"{'.'.join(map(str, d.loc)) or '-'}: {d.msg}" for d in body.detail)
+        super().__init__(f"{transport} {status_code}: {message}")
+
+    @classmethod
+    def from_payload(cls, status_code: int, payload: bytes, transport: str) -> ServiceError:
+        try:
+            body: ErrorBody | None = ErrorBody.model_validate_json(payload)
+        except ValidationError:
+            body = None
+        return cls(status_code, body, payload.decode(errors="replace"), transport)
