@@ -156,10 +156,19 @@ class ZenohClient:
         except (ServiceError, ValidationError) as error:
             future.set_exception(error)
 
-    def planners(self, timeout_s: float = 1.0) -> list[str]:
-        """The instances of the planners running now (their liveliness tokens `handover/v1/alive/{instance}`)."""
-        replies = self.session.liveliness().get(f"{ALIVE}/*", timeout=timeout_s)
-        return sorted(str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None)
+    def planners(self, timeout_s: float = 3.0) -> list[str]:
+        """The instances of the planners running now (their liveliness tokens `handover/v1/alive/{instance}`).
+
+        While none has answered, asks again until `timeout_s` has passed: a session just opened may not have
+        reached its peers yet.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            wait = max(0.05, min(0.5, deadline - time.monotonic()))
+            replies = self.session.liveliness().get(f"{ALIVE}/*", timeout=wait)
+            found = sorted(str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None)
+            if found or time.monotonic() >= deadline:
+                return found
 
     def close(self) -> None:
         """Undeclare the subscribers, cancel the pending futures and close the session."""
