@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from service.cli_options import Goals, Orientations, Region
 from service.zenoh_wire import DEFAULT_ENDPOINT
 
 robot_app = typer.Typer(help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True)
@@ -30,18 +31,15 @@ Joints = tuple[float, float, float, float, float, float, float]
 @robot_app.command("plan")
 def plan(
     obj: Annotated[str, typer.Option("--object", help="A built-in object (see `handover objects`).")],
-    goal: Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")] = None,
+    goal: Goals = None,
     robot_id: Annotated[str, typer.Option(help="The robot: prefix of its command keys, and its pub/sub id.")] = "pr2",
     top_k: Annotated[int, typer.Option(min=1, max=100, help="Plans to ask for; the best executable runs.")] = 3,
     resolution: Annotated[
         tuple[float, float] | None,
         typer.Option(metavar="METRES RADIANS", help="Human and robot grasp grid spacing (default 0.02 0.3927)."),
     ] = None,
-    region: Annotated[
-        tuple[int, int, int] | None,
-        typer.Option(metavar="NX NY NZ", help="Handover positions per axis (default 3 3 3)."),
-    ] = None,
-    orientations: Annotated[int | None, typer.Option(help="Handover orientations per position (default 32).")] = None,
+    region: Region = None,
+    orientations: Orientations = None,
     current: Annotated[
         Joints | None,
         typer.Option(metavar="Q1 ... Q7", help="The arm's joint values now (default: the next JointState on zenoh)."),

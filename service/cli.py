@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from clients.cli import ZenohMode, robot_app
+from service.cli_options import Goals, Orientations, Region
 from service.studies.cli import study_app
 
 app = typer.Typer(help="Robot-to-human handover planning.", no_args_is_help=True, add_completion=False)
@@ -121,17 +122,14 @@ def serve(
 @app.command()
 def plan(
     obj: Annotated[str, typer.Argument(metavar="OBJECT", help="A built-in object (see `handover objects`).")],
-    goal: Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")] = None,
+    goal: Goals = None,
     metric: Annotated[Metric, typer.Option(help="What to rank the candidates by.")] = Metric.expected,
     resolution: Annotated[
         tuple[float, float] | None,
         typer.Option(metavar="METRES RADIANS", help="Human grasp grid spacing (default 0.02 0.3927)."),
     ] = None,
-    region: Annotated[
-        tuple[int, int, int] | None,
-        typer.Option(metavar="NX NY NZ", help="Handover positions per axis (default 3 3 3)."),
-    ] = None,
-    orientations: Annotated[int | None, typer.Option(help="Handover orientations per position (default 32).")] = None,
+    region: Region = None,
+    orientations: Orientations = None,
     top_k: Annotated[int, typer.Option(min=1, max=100, help="Plans to return.")] = 5,
     seed: Annotated[int, typer.Option(help="Seed of the PR2 IK starts.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the PlanResponse as JSON.")] = False,
