@@ -1,4 +1,4 @@
-"""Overhead and throughput of the HTTP service on a tiny plan, beside `service.api.run_plan` in-process. Prints JSON.
+"""Overhead and throughput of the HTTP service on a tiny plan, beside `run_plan` in-process. Prints JSON.
 
     .venv/bin/python benchmarks/http_overhead.py [--runs 40] [--concurrency 1 2 4 8] [--requests 40]
 
@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from clients.http import AsyncHandoverClient, HandoverClient, Retry
-from service.schema import PlanRequest
+from service.wire import PlanRequest
 
 TINY = PlanRequest.model_validate(
     {
@@ -65,7 +65,7 @@ def start_server(port: int, torch_threads: int) -> subprocess.Popen[bytes]:
 def latency(url: str, runs: int, torch_threads: int) -> dict[str, object]:
     import torch  # here, so that the load generator never imports torch
 
-    from service.api import run_plan
+    from service.runtime.planning import run_plan
 
     torch.set_num_threads(torch_threads)
     local, remote, health = [], [], []

@@ -17,8 +17,8 @@ import torch
 from memory import peak_rss_kib, reset_peak_rss
 from scipy import stats
 
-from service.api import run_plan
-from service.schema import PlanRequest
+from service.runtime.planning import run_plan
+from service.wire import PlanRequest
 
 
 def timed(request: PlanRequest, runs: int) -> dict:

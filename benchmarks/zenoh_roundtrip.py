@@ -27,7 +27,7 @@ from pathlib import Path
 from clients.http import HandoverClient, Retry
 from clients.zenoh import Retry as ZenohRetry
 from clients.zenoh import ZenohClient
-from service.schema import PlanRequest, PlanResponse
+from service.wire import PlanRequest, PlanResponse
 
 TINY = PlanRequest.model_validate(
     {

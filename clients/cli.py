@@ -1,24 +1,24 @@
-"""`handover robot`: the robot side's commands: plan over zenoh, then execute the plan on the PR2 (or print the
-commands). Torch-free, like the rest of `clients`."""
+"""`handover-robot`: the robot side's commands: plan over zenoh, then execute the plan on the PR2 (or print the
+commands). Torch-free, like the rest of `clients`; its help and defaults come from the wire models."""
 
 from __future__ import annotations
 
-from enum import StrEnum
 from typing import Annotated
 
 import typer
 
-from service.cli_options import Goals, Orientations, Region
-from service.zenoh_wire import DEFAULT_ENDPOINT
+from service.wire import RegionSpec
+from service.wire.fields import RESOLUTION_DEFAULT, help_of
+from service.wire.zenoh import DEFAULT_ENDPOINT
+from service.wire.zenoh import Mode as ZenohMode
 
-robot_app = typer.Typer(help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True)
+robot_app = typer.Typer(
+    help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True, add_completion=False
+)
 
-
-class ZenohMode(StrEnum):
-    peer = "peer"
-    client = "client"
-    router = "router"
-
+Goals = Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")]
+Region = Annotated[tuple[int, int, int] | None, typer.Option(metavar="NX NY NZ", help=help_of(RegionSpec, "counts"))]
+Orientations = Annotated[int | None, typer.Option(help=help_of(RegionSpec, "orientations"))]
 
 Connect = Annotated[
     list[str] | None,
@@ -36,7 +36,9 @@ def plan(
     top_k: Annotated[int, typer.Option(min=1, max=100, help="Plans to ask for; the best executable runs.")] = 3,
     resolution: Annotated[
         tuple[float, float] | None,
-        typer.Option(metavar="METRES RADIANS", help="Human and robot grasp grid spacing (default 0.02 0.3927)."),
+        typer.Option(
+            metavar="METRES RADIANS", help=f"Human and robot grasp grid spacing (default {RESOLUTION_DEFAULT})."
+        ),
     ] = None,
     region: Region = None,
     orientations: Orientations = None,
@@ -53,10 +55,10 @@ def plan(
     dry_run: Annotated[bool, typer.Option(help="Print the commands as JSON instead of publishing them.")] = False,
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the plan (and the joint state).")] = 60.0,
     connect: Connect = None,
-    mode: Mode = ZenohMode.peer,
+    mode: Mode = "peer",
 ) -> None:
     """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2."""
-    from pydantic import TypeAdapter, ValidationError
+    from pydantic import TypeAdapter
 
     from clients.executor import (
         JOINT_NAMES,
@@ -70,21 +72,14 @@ def plan(
     )
     from clients.messages import JointState
     from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError, ZenohClient
-    from service.schema import PlanRequest
+    from service.wire.fields import plan_request
 
-    fields: dict[str, object] = {"object": obj, "goals": goal or [], "top_k": top_k}
-    if resolution is not None:
-        grid = {"metres": resolution[0], "radians": resolution[1]}
-        fields |= {"human_resolution": grid, "robot_resolution": grid}
-    if region is not None or orientations is not None:
-        fields["region"] = {k: v for k, v in {"counts": region, "orientations": orientations}.items() if v is not None}
     try:
-        request = PlanRequest.model_validate(fields)
-    except ValidationError as error:
-        message = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
-        raise typer.BadParameter(message) from error
+        request = plan_request(obj, goal, resolution, True, region, orientations, top_k=top_k)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from error
     motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode.value, timeout_s=timeout) as client:
+    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode, timeout_s=timeout) as client:
         try:
             response = client.submit(request, robot_id).result(timeout) if pubsub else client.plan(request)
             if current is None:
@@ -117,11 +112,11 @@ def plan(
 
 
 @robot_app.command()
-def planners(connect: Connect = None, mode: Mode = ZenohMode.peer) -> None:
+def planners(connect: Connect = None, mode: Mode = "peer") -> None:
     """List the planners running now (their zenoh liveliness tokens), one instance a line."""
     from clients.zenoh import ZenohClient
 
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode.value) as client:
+    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode) as client:
         found = client.planners()
     if not found:
         typer.echo("no planner answered", err=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import ValidationError
 
-from service.schema import ErrorBody
+from service.wire import ErrorBody
 
 
 class ServiceError(Exception):

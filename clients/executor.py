@@ -29,7 +29,7 @@ import zenoh
 from pydantic import ValidationError
 
 from clients.messages import Duration, JointState, JointTrajectory, JointTrajectoryPoint, Pr2GripperCommand
-from service.schema import Plan, Strict
+from service.wire import Plan, Strict
 
 # The PR2's right arm as in `kinematics/pr2.py` (a test keeps them equal): joint, origin in the parent link (m),
 # axis, limits (rad; None for a continuous joint) and velocity limit (rad/s); the tool frame 0.18 m past the wrist.

@@ -2,7 +2,7 @@
 
 Connection failures (refused, reset, closed before answering, connect timeout) are retried with exponential
 backoff; an HTTP error status never is: it raises `ServiceError` with the status and the server's `ErrorBody`.
-This module imports pydantic, httpx and `service.schema` only, never torch.
+This module imports pydantic, httpx and `service.wire` only, never torch.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pydantic import BaseModel, TypeAdapter
 
 from clients.errors import ServiceError
 from clients.retry import Retry
-from service.schema import (
+from service.wire import (
     EvaluateRequest,
     EvaluateResponse,
     HealthStatus,

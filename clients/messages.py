@@ -8,7 +8,7 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from service.schema import FiniteFloat
+from service.wire import FiniteFloat
 
 NANOS = 1_000_000_000
 

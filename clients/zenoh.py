@@ -23,8 +23,8 @@ from pydantic import BaseModel, ValidationError
 
 from clients.errors import ServiceError
 from clients.retry import Retry
-from service.schema import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
-from service.zenoh_wire import (
+from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.wire.zenoh import (
     ALIVE,
     DEFAULT_ENDPOINT,
     EVALUATE_KEY,

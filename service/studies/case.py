@@ -8,13 +8,14 @@ from pathlib import Path
 import torch
 from matplotlib.figure import Figure
 
-from service.api import build_problem
-from service.objects import pose_to_matrix
-from service.planner import Problem, Search, search, select
-from service.scene import HandoverRegion
-from service.schema import Plan, PlanRequest
+from service.core.planner import Search, search
+from service.core.problem import Problem
+from service.runtime.planning import select_plans
+from service.runtime.poses import pose_to_matrix
+from service.runtime.problems import build_problem, object_spec, region
 from service.studies.drawing import draw_histogram, draw_object, draw_person, draw_robot, scene_axes
 from service.studies.report import Report
+from service.wire import Plan, PlanRequest, Shape
 
 METRICS = ("feasibility", "average", "expected")
 LABELS = {"feasibility": "max feasibility |Q|", "average": "min average cost", "expected": "min expected cost E[C]"}
@@ -39,11 +40,11 @@ def _summary(metric: str, plan: Plan) -> dict:
 
 
 def _draw_candidate(
-    figure: Figure, position: tuple[int, int, int], title: str, problem: Problem, plan: Plan, q
+    figure: Figure, position: tuple[int, int, int], title: str, problem: Problem, shapes: list[Shape], plan: Plan, q
 ) -> None:
     ax = scene_axes(figure, position, title, problem.person)
     draw_person(ax, problem.person, torch.tensor(q))
-    draw_object(ax, problem.obj.spec, pose_to_matrix(plan.world_T_object))
+    draw_object(ax, shapes, pose_to_matrix(plan.world_T_object))
     draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
 
 
@@ -64,12 +65,12 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
     """Write the two case studies' report into `folder`; `request` sets the object and search (no goals)."""
     request = request or PlanRequest(object="mug")
     report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
-    region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
+    shapes = object_spec(request).shapes
 
     # Case 1: no goal (Fig. 2).
     problem = build_problem(request.model_copy(update={"goals": []}))
-    scored = search(problem, region)
-    plans = {m: select(problem, scored, m, top_k=1).plans for m in METRICS}
+    scored = search(problem, region(request.region))
+    plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
     missing = [m for m, p in plans.items() if not p]
     if missing:
         raise ValueError(f"no reachable plan for metric(s) {missing}; widen the search")
@@ -82,6 +83,7 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             f"{LABELS[metric]}\nmost probable: {plan.most_probable.grasp} "
             f"(C={plan.most_probable.cost:.2f}, P={plan.most_probable.probability:.2f})",
             problem,
+            shapes,
             plan,
             plan.most_probable.q,
         )
@@ -90,6 +92,7 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             (3, 3, 3 * row + 2),
             f"riskiest: {plan.riskiest.grasp} (C={plan.riskiest.cost:.2f}, P={plan.riskiest.probability:.3f})",
             problem,
+            shapes,
             plan,
             plan.riskiest.q,
         )
@@ -105,8 +108,8 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
 
     # Case 2: with a goal (Fig. 3).
     problem = build_problem(request.model_copy(update={"goals": [goal]}))
-    scored = search(problem, region)
-    plans = {m: select(problem, scored, m, top_k=1).plans for m in METRICS}
+    scored = search(problem, region(request.region))
+    plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
     figure = Figure(figsize=(13, 11))
     rows = []
     for row, metric in enumerate(METRICS):
@@ -119,6 +122,7 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             (3, 3, 3 * row + 1),
             f"{LABELS[metric]}\nat the handover: {top.grasp} (C={top.cost:.2f})",
             problem,
+            shapes,
             plan,
             top.q,
         )
@@ -130,7 +134,7 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             + (f"C={problem.cost(torch.tensor(at_goal[0])).item():.2f}" if at_goal else "regrasp needed"),
             problem.person,
         )
-        draw_object(ax, problem.obj.spec, problem.goals[at_goal[1] if at_goal else 0])
+        draw_object(ax, shapes, problem.goals[at_goal[1] if at_goal else 0])
         if at_goal:
             draw_person(ax, problem.person, torch.tensor(at_goal[0]))
         bars = figure.add_subplot(3, 3, 3 * row + 3)

@@ -11,11 +11,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d import Axes3D
 
-from service.conflicts import GRIPPER_SPHERES
-from service.objects import pose_to_matrix
-from service.planner import Problem
-from service.scene import Person, RobotPlacement
-from service.schema import Box, CostHistogram, Cylinder, ObjectSpec, Plan
+from service.core.conflicts import GRIPPER_SPHERES
+from service.core.scene import Person, RobotPlacement
+from service.runtime.poses import pose_to_matrix
+from service.runtime.problems import build_problem, object_spec
+from service.wire import Box, CostHistogram, Cylinder, Plan, PlanRequest, Shape
 
 ARM_COLOUR, OBJECT_COLOUR, ROBOT_COLOUR = "tab:blue", "tab:brown", "tab:grey"
 
@@ -40,8 +40,8 @@ def _shape_edges(shape: Cylinder | Box) -> list[torch.Tensor]:
     return [corners[[a, b]] for a, b in pairs]
 
 
-def draw_object(ax: Axes3D, spec: ObjectSpec, world_T_object: torch.Tensor) -> None:
-    for shape in spec.shapes:
+def draw_object(ax: Axes3D, shapes: list[Shape], world_T_object: torch.Tensor) -> None:
+    for shape in shapes:
         world_T_shape = world_T_object @ pose_to_matrix(shape.pose)
         for line in _shape_edges(shape):
             points = _transform(line, world_T_shape)
@@ -103,9 +103,10 @@ def draw_histogram(ax: Axes, histogram: CostHistogram, title: str) -> None:
     ax.tick_params(labelsize=7)
 
 
-def plan_figure(problem: Problem, plan: Plan) -> Figure:
-    """One plan: the person's most probable configuration with the object and the PR2, the histogram of the
-    available configurations' costs, and the likeliest grasps' probabilities."""
+def plan_figure(request: PlanRequest, plan: Plan) -> Figure:
+    """One plan of `request`: the person's most probable configuration with the object and the PR2, the
+    histogram of the available configurations' costs, and the likeliest grasps' probabilities."""
+    problem = build_problem(request)
     figure = Figure(figsize=(13, 4.2))
     ax = scene_axes(
         figure,
@@ -114,7 +115,7 @@ def plan_figure(problem: Problem, plan: Plan) -> Figure:
         problem.person,
     )
     draw_person(ax, problem.person, torch.tensor(plan.most_probable.q))
-    draw_object(ax, problem.obj.spec, pose_to_matrix(plan.world_T_object))
+    draw_object(ax, object_spec(request).shapes, pose_to_matrix(plan.world_T_object))
     draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
     draw_histogram(figure.add_subplot(1, 3, 2), plan.histogram, f"E[total] = {plan.expected_total_cost:.3f}")
     bars = figure.add_subplot(1, 3, 3)

@@ -12,12 +12,12 @@ from matplotlib.figure import Figure
 from rich.progress import Progress
 from scipy import stats
 
-from service.api import build_problem
-from service.objects import builtin_names, builtin_object
-from service.planner import search, select
-from service.scene import HandoverRegion
-from service.schema import PlanRequest
+from service.core.planner import search
+from service.runtime.catalog import builtin_names, builtin_object
+from service.runtime.planning import select_plans
+from service.runtime.problems import build_problem, region
 from service.studies.report import Report
+from service.wire import PlanRequest
 
 METRICS = ("feasibility", "average", "expected")
 LABELS = {"feasibility": "max |Q|", "average": "min avg C", "expected": "min E[C]"}
@@ -26,16 +26,15 @@ PAPER_RATIOS = {"feasibility": 3.0, "average": 2.0}
 
 def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | None, progress: bool) -> list[dict]:
     """One row per (object, goal, metric): the expected costs of the metric's best reachable plan."""
-    conditions = [(name, goal) for name in objects for goal in builtin_object(name).goal_names()[:goals_per_object]]
-    region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
+    conditions = [(name, g.name) for name in objects for g in builtin_object(name).goals[:goals_per_object]]
     rows = []
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("simulation study", total=len(conditions))
         for name, goal in conditions:
             problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
-            scored = search(problem, region)
+            scored = search(problem, region(request.region))
             for metric in METRICS:
-                response = select(problem, scored, metric, top_k=1)
+                response = select_plans(problem, scored, metric, top_k=1)
                 plan = response.plans[0] if response.plans else None
                 rows.append(
                     {

@@ -21,15 +21,15 @@ from matplotlib.figure import Figure
 from rich.progress import Progress
 from scipy import stats
 
-from service.api import build_problem
-from service.conflicts import free_grasps
-from service.costs import WeightedDistance
-from service.metrics import goal_costs
-from service.objects import pose_to_matrix
-from service.planner import Grasps, Problem, search, select, solve_person
-from service.scene import HandoverRegion, Person
-from service.schema import PlanRequest
+from service.core.conflicts import free_grasps
+from service.core.metrics import goal_costs
+from service.core.planner import Grasps, search, select
+from service.core.problem import Problem, solve_person
+from service.core.scene import Person
+from service.runtime.catalog import builtin_object
+from service.runtime.problems import build_problem, region
 from service.studies.report import Report
+from service.wire import PlanRequest, WeightedDistanceCost
 
 METRICS = ("feasibility", "expected")
 LABELS = {"feasibility": "min |Q|", "expected": "min E[C]"}
@@ -78,9 +78,20 @@ def _pooled_goal_cost(cost: torch.Tensor, valid: torch.Tensor, grasps: torch.Ten
     return float(costs.expected[0]) if lam > 0 else float(costs.average[0])
 
 
+def as_request(request: PlanRequest, person: SimulatedPerson) -> PlanRequest:
+    """The request with a simulated person in place of the planner's: every other setting kept."""
+    return request.model_copy(
+        update={
+            "person": request.person.model_copy(update={"stature": person.stature}),
+            "cost": WeightedDistanceCost(rest=person.rest.tolist(), weights=person.weights.tolist()),
+            "rationality": person.rationality,
+        }
+    )
+
+
 def _choose(
     person: SimulatedPerson,
-    model: Problem,
+    problem: Problem,
     grasps: Grasps,
     world_T_object: torch.Tensor,
     object_T_tool: torch.Tensor,
@@ -88,21 +99,10 @@ def _choose(
     knowledge: str,
     generator: torch.Generator,
 ) -> int | None:
-    """The discretised grasp a simulated person takes (sampled from their choice), None if they have none."""
-    body = Person(stature=person.stature)
-    problem = Problem(
-        obj=model.obj,
-        goals=model.goals,
-        goal_names=model.goal_names,
-        person=body,
-        robot=model.robot,
-        cost=WeightedDistance(person.rest, person.weights),
-        rationality=person.rationality,
-        regrasp_penalty=model.regrasp_penalty,
-        swivel_samples=model.swivel_samples,
-        clearance=model.clearance,
-    )
-    free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], body.arm.hand, model.clearance)[:, 0]
+    """The discretised grasp a simulated person (of `problem`) takes, sampled from their choice; None if they
+    have none."""
+    hand_length = problem.person.arm.hand
+    free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], hand_length, problem.clearance)[:, 0]
     hand = solve_person(problem, world_T_object[None], grasps.human.object_T_grasp)
     valid = hand.valid[0] & free[:, None]
     if not valid.any():
@@ -120,38 +120,33 @@ def run_user_study(
     request: PlanRequest | None = None,
     people: int = 12,
     goals: int | None = None,
-    seed: int = 0,
     progress: bool = True,
 ) -> Path:
-    """Write the user-study report into `folder` (mug, its user-study goals, `people` simulated people)."""
+    """Write the user-study report into `folder` (mug, its user-study goals, `people` simulated people drawn
+    with the request's seed)."""
     request = request or PlanRequest(object="mug")
     base = build_problem(request.model_copy(update={"goals": []}))
-    goal_names = base.obj.goal_names(user_study=True)[:goals]
-    parameters = {"request": request.model_dump(mode="json"), "people": people, "goals": goal_names, "seed": seed}
+    goal_names = [g.name for g in builtin_object("mug").user_study_goals][:goals]
+    parameters = {"request": request.model_dump(mode="json"), "people": people, "goals": goal_names}
     report = Report(folder, "User study, objective measures with simulated people", parameters)
-    crowd = population(people, seed, base.person)
-    generator = torch.Generator().manual_seed(seed + 1)
-    region = HandoverRegion(counts=request.region.counts, orientations=request.region.orientations)
+    crowd = population(people, request.seed, base.person)
+    generator = torch.Generator().manual_seed(request.seed + 1)
     rows = []
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("user study", total=len(goal_names))
         for goal in goal_names:
-            model = build_problem(request.model_copy(update={"goals": [goal]}))
-            scored = search(model, region)
+            at_goal = request.model_copy(update={"goals": [goal]})
+            model = build_problem(at_goal)
+            scored = search(model, region(request.region))
             assert scored.goals is not None
             grasps = scored.grasps
             goal_cost = scored.goals.solutions.cost[:, 0].double()  # [K, N] at this goal, the model's person
             goal_valid = scored.goals.solutions.valid[:, 0]
             tsr = grasps.human.tsr_index
-            own_goal = {}
+            own_goal, own_problem = {}, {}
             for i, person in enumerate(crowd):
-                body = Person(stature=person.stature)
-                cost = WeightedDistance(person.rest, person.weights)
-                solutions = solve_person(
-                    Problem(model.obj, model.goals, model.goal_names, body, model.robot, cost),
-                    model.goals,
-                    grasps.human.object_T_grasp,
-                )
+                own_problem[i] = build_problem(as_request(at_goal, person))
+                solutions = solve_person(own_problem[i], model.goals, grasps.human.object_T_grasp)
                 own_goal[i] = goal_costs(
                     solutions.cost[0].double()[:, None],
                     solutions.valid[0][:, None],
@@ -159,11 +154,10 @@ def run_user_study(
                     model.regrasp_penalty,
                 ).expected
             for metric in METRICS:
-                plans = select(model, scored, metric, top_k=1).plans
-                if not plans:
+                ranked = select(model, scored, metric, top_k=1).ranked
+                if not ranked:
                     continue
-                world_T_object = pose_to_matrix(plans[0].world_T_object)
-                object_T_tool = pose_to_matrix(plans[0].object_T_tool)
+                world_T_object, object_T_tool = ranked[0].detail.world_T_object, ranked[0].detail.object_T_tool
                 free = free_grasps(
                     grasps.human.object_T_grasp, object_T_tool[None], base.person.arm.hand, model.clearance
                 )[:, 0]
@@ -172,7 +166,14 @@ def run_user_study(
                 for knowledge in KNOWLEDGE:
                     for i, person in enumerate(crowd):
                         k = _choose(
-                            person, model, grasps, world_T_object, object_T_tool, own_goal[i], knowledge, generator
+                            person,
+                            own_problem[i],
+                            grasps,
+                            world_T_object,
+                            object_T_tool,
+                            own_goal[i],
+                            knowledge,
+                            generator,
                         )
                         if k is None:
                             continue

@@ -1,7 +1,7 @@
 """The zenoh side of the wire: key expressions, how an answer says its status, and session configuration.
 
 Shared by the service's bridge and the robot-side client; imports zenoh and nothing of the planner (no torch).
-Payloads are the JSON of `service.schema`, exactly as over HTTP. Every answer (query reply, error reply,
+Payloads are the JSON of `service.wire`, exactly as over HTTP. Every answer (query reply, error reply,
 publication) has the encoding `application/json;status=<HTTP-like status>`: 200 with the response model, any
 other with an `ErrorBody`.
 """

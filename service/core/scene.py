@@ -6,7 +6,6 @@ moved and turned (`x`, `y`, `heading`). The shoulder frame is the human arm's ba
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -31,11 +30,11 @@ def planar_transform(x: float, y: float, heading: float, z: float = 0.0) -> torc
 class Person:
     """A person standing at (x, y) in `world`, facing `heading` (radians from +x), using one arm."""
 
-    stature: float = 1.75
-    side: str = "right"
-    x: float = 0.0
-    y: float = 0.0
-    heading: float = 0.0
+    stature: float
+    side: str
+    x: float
+    y: float
+    heading: float
 
     @cached_property
     def arm(self) -> HumanArm:
@@ -58,12 +57,12 @@ class Person:
 
 @dataclass(frozen=True)
 class RobotPlacement:
-    """The PR2's base in `world` (default: 1 m in front of the person, facing them) and its torso lift."""
+    """The PR2's base in `world`, heading `heading` (radians from +x), and its torso lift (m)."""
 
-    x: float = 1.0
-    y: float = 0.0
-    heading: float = math.pi
-    torso: float = 0.2
+    x: float
+    y: float
+    heading: float
+    torso: float
 
     @cached_property
     def arm(self) -> PR2Arm:
@@ -79,8 +78,8 @@ class HandoverRegion:
     """Candidate handover poses: a box of positions in front of the person (scaled by stature), times a
     super-Fibonacci grid of object orientations; `counts` are points per axis (x, y, z)."""
 
-    counts: tuple[int, int, int] = (3, 3, 3)
-    orientations: int = 32
+    counts: tuple[int, int, int]
+    orientations: int
 
     def positions(self, person: Person) -> torch.Tensor:
         """Positions [P, 3] in `world`."""

@@ -1,5 +1,5 @@
 """The zenoh adapter: queryables for plans and evaluations, a subscriber for published plan requests, and a
-liveliness token, over `service.api`, with the HTTP adapter's admission limits, time budget and compute pool.
+liveliness token, over the runtime's planning service (the same admission, time budget and compute pool as HTTP).
 
 One session per process, opened in the app's lifespan (so after any fork of a process manager). zenoh runs
 callbacks on its own threads: they only hand the query or sample to the event loop, where it is parsed, admitted
@@ -15,21 +15,17 @@ import logging
 import time
 from collections.abc import Awaitable, Callable, Coroutine
 from functools import partial
-from typing import Any, Protocol, TypeVar
+from typing import Any, Protocol
 
 import anyio
 import zenoh
 from prometheus_client import Counter
 from pydantic import BaseModel
 
-from service import api
-from service.errors import INTERNAL, error_reply, one, parse_body
-from service.http import ONE_POSE, admit
-from service.schema import EvaluateRequest, PlanRequest
-from service.settings import Settings
-from service.telemetry import Telemetry
-from service.zenoh_settings import ZenohSettings
-from service.zenoh_wire import (
+from service.runtime.replies import INTERNAL, error_reply, one, parse_body
+from service.runtime.service import PlanningService
+from service.wire import EvaluateRequest, PlanRequest
+from service.wire.zenoh import (
     EVALUATE_KEY,
     PLAN_KEY,
     PLANS,
@@ -40,17 +36,10 @@ from service.zenoh_wire import (
     session_config,
 )
 
-T = TypeVar("T")
 Compute = Callable[[bytes, float], Awaitable[BaseModel]]
 Job = Callable[[], Coroutine[Any, Any, None]]
 SHUTTING_DOWN = one(503, "shutting_down", "the planner is shutting down; ask another one or try again")
 logger = logging.getLogger("service.zenoh")
-
-
-class Pool(Protocol):
-    """What the bridge needs of the app's compute pool (`service.http.ComputePool`)."""
-
-    async def run(self, job: Callable[[], T], deadline: float) -> T: ...
 
 
 class Declared(Protocol):
@@ -60,15 +49,15 @@ class Declared(Protocol):
 
 
 class ZenohBridge:
-    """`async with ZenohBridge(settings, zenoh_settings, pool, telemetry) as bridge:` serves until the block ends."""
+    """`async with ZenohBridge(planning) as bridge:` serves until the block ends (`planning` started)."""
 
-    def __init__(self, settings: Settings, zenoh_settings: ZenohSettings, pool: Pool, telemetry: Telemetry):
-        self.settings, self.zenoh_settings, self.pool, self.telemetry = settings, zenoh_settings, pool, telemetry
+    def __init__(self, planning: PlanningService):
+        self.planning = planning
         self.answers = Counter(
             "handover_zenoh_answers",
             "Answers given over zenoh, by key (plan, evaluate, requests) and status.",
             ["key", "status"],
-            registry=telemetry.registry,
+            registry=planning.telemetry.registry,
         )
         self.tasks: set[asyncio.Task[None]] = set()
         self.entities: list[Declared] = []
@@ -76,7 +65,7 @@ class ZenohBridge:
 
     async def __aenter__(self) -> ZenohBridge:
         self.loop = asyncio.get_running_loop()
-        z = self.zenoh_settings
+        z = self.planning.settings.zenoh
         config = session_config(z.mode, z.listen, z.connect)
         self.session = await anyio.to_thread.run_sync(zenoh.open, config)
         self.instance = str(self.session.zid())
@@ -153,9 +142,9 @@ class ZenohBridge:
     async def _answer(self, key: str, compute: Compute, payload: bytes, arrival: float) -> tuple[int, str]:
         """(status, JSON): the response, or the error body the HTTP adapter gives for the same request."""
         try:
-            status, text = 200, (await compute(payload, arrival + self.settings.plan_time_budget_s)).model_dump_json()
+            status, text = 200, (await compute(payload, arrival)).model_dump_json()
         except Exception as error:
-            reply = error_reply(error, self.settings)
+            reply = error_reply(error, self.planning.settings)
             if reply is None:
                 logger.exception("internal error on zenoh %s", key)
                 reply = INTERNAL
@@ -163,14 +152,8 @@ class ZenohBridge:
         self.answers.labels(key.rsplit("/", 1)[-1], str(status)).inc()
         return status, text
 
-    async def plan(self, payload: bytes, deadline: float) -> BaseModel:
-        request = parse_body(PlanRequest, payload)
-        admit(request, request.region, self.settings)
-        response = await self.pool.run(lambda: api.run_plan(request, deadline), deadline)
-        self.telemetry.candidates.inc(response.candidates)
-        return response
+    async def plan(self, payload: bytes, arrival: float) -> BaseModel:
+        return await self.planning.plan(parse_body(PlanRequest, payload), arrival)
 
-    async def evaluate(self, payload: bytes, deadline: float) -> BaseModel:
-        request = parse_body(EvaluateRequest, payload)
-        admit(request, ONE_POSE, self.settings)
-        return await self.pool.run(lambda: api.run_evaluate(request), deadline)
+    async def evaluate(self, payload: bytes, arrival: float) -> BaseModel:
+        return await self.planning.evaluate(parse_body(EvaluateRequest, payload), arrival)

@@ -2,7 +2,7 @@
 
 `loc` is the JSON path of the offending field, first the part of the request (`body`, `query`, `path`); `[]`
 for errors that are about no field (a timeout, an internal error). The mapping of the service's own errors to
-statuses and bodies is `service.errors`, shared with the zenoh adapter.
+statuses and bodies is `service.runtime.replies`, shared with the zenoh adapter.
 """
 
 from __future__ import annotations
@@ -15,14 +15,13 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from service.api import PlanningError, PlanningTimeoutError, RequestError
-from service.errors import INTERNAL, Location, error_reply, validation_details
-from service.limits import LimitError
-from service.schema import ErrorBody, ErrorDetail
-from service.telemetry import route_of
+from service.errors import HandoverError
+from service.http.metrics import route_of
+from service.runtime.replies import INTERNAL, Location, error_reply, validation_details
+from service.wire import ErrorBody, ErrorDetail
 
 
-class ApiError(Exception):
+class ApiError(HandoverError):
     """An error response raised from a route: status, kind (the `type` of its detail), message and location."""
 
     def __init__(self, status: int, kind: str, msg: str, loc: Location = ()):
@@ -34,7 +33,7 @@ def error_response(
     request: Request, status: int, kind: str, details: list[ErrorDetail], headers: Mapping[str, str] | None = None
 ) -> JSONResponse:
     """The JSON error response, counted in the app's telemetry under `kind`."""
-    request.app.state.telemetry.errors.labels(route_of(request), kind).inc()
+    request.app.state.metrics.errors.labels(route_of(request), kind).inc()
     return JSONResponse(ErrorBody(detail=details).model_dump(), status_code=status, headers=headers)
 
 
@@ -60,8 +59,7 @@ def install_error_handlers(app: FastAPI) -> None:
         reply = error_reply(error, request.app.state.settings) or INTERNAL
         return error_response(request, reply.status, reply.kind, reply.details)
 
-    for known in (RequestError, PlanningError, LimitError, PlanningTimeoutError):
-        app.add_exception_handler(known, _known)
+    app.add_exception_handler(HandoverError, _known)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, error: StarletteHTTPException) -> JSONResponse:

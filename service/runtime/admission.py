@@ -1,8 +1,5 @@
-"""Admission limits: how big a request's search is, counted from its TSR bounds without building any grid.
-
-`service.api.plan_size` gives the same numbers but builds the grids, which a request with a fine resolution
-makes arbitrarily large; these counts are plain arithmetic, so a server can refuse such a request first.
-"""
+"""Admission: how big a request's search is, counted from its TSR bounds without building any grid, and the
+server's limits on it. Plain arithmetic, so that a server refuses an oversized request before any work."""
 
 from __future__ import annotations
 
@@ -10,8 +7,12 @@ import math
 from dataclasses import dataclass
 
 from kinematics.tsr import grid_counts
-from service.schema import ObjectSpec, ProblemSpec, RegionSpec, Resolution, TSRSpec
-from service.settings import Settings
+from service.runtime.errors import LimitError
+from service.runtime.problems import object_spec
+from service.runtime.settings import LimitSettings, Settings
+from service.wire import ObjectSpec, ProblemSpec, RegionSpec, Resolution, TSRSpec
+
+ONE_POSE = RegionSpec(counts=(1, 1, 1), orientations=1)  # the region of an evaluation
 
 
 def grid_points(tsr: TSRSpec, resolution: Resolution) -> int:
@@ -21,7 +22,7 @@ def grid_points(tsr: TSRSpec, resolution: Resolution) -> int:
 
 @dataclass(frozen=True)
 class SearchSize:
-    """The keys of `service.api.plan_size`."""
+    """Grasps, handover poses, candidates (poses x robot grasps) and human IK targets of a search."""
 
     human_grasps: int
     robot_grasps: int
@@ -45,21 +46,22 @@ def search_size(spec: ProblemSpec, obj: ObjectSpec, region: RegionSpec) -> Searc
     )
 
 
-class LimitError(ValueError):
-    """A search larger than a server limit; the message names the limit, its setting and both numbers."""
-
-
-def check_limits(size: SearchSize, settings: Settings) -> None:
-    """LimitError for the first of the settings' limits that `size` exceeds."""
+def check_limits(size: SearchSize, limits: LimitSettings) -> None:
+    """LimitError for the first of the limits that `size` exceeds."""
     poses, robot, human = size.handover_poses, size.robot_grasps, size.human_grasps
-    limits = (
+    checks = (
         ("max_candidates", size.candidates, "candidates", f"{poses:,} handover poses x {robot:,} robot grasps"),
         ("max_human_ik_targets", size.human_ik_targets, "human IK targets", f"{human:,} human grasps"),
     )
-    for name, value, what, why in limits:
-        limit = getattr(settings, name)
+    for name, value, what, why in checks:
+        limit = getattr(limits, name)
         if value > limit:
             raise LimitError(
                 f"the search has {value:,} {what} ({why}), above this server's limit of {limit:,} "
-                f"({name}, {Settings.env_name(name)})"
+                f"(limits.{name}, {Settings.env_name('limits', name)})"
             )
+
+
+def admit(spec: ProblemSpec, region: RegionSpec, limits: LimitSettings) -> None:
+    """RequestError for an unknown object, LimitError for a search over the limits (arithmetic only)."""
+    check_limits(search_size(spec, object_spec(spec), region), limits)

@@ -1,0 +1,167 @@
+"""The `handover` command line: serve, plan in-process, list objects, print URDFs, run the studies."""
+
+from __future__ import annotations
+
+import json
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from service.cli.options import Goals, Orientations, Region, Resolution, Seed, TopK, set_fields
+from service.cli.studies import study_app
+from service.runtime.settings import ComputeSettings, HttpSettings, ZenohSettings
+from service.wire import Metric, PersonSpec, PlanRequest, RobotSpec, Side
+from service.wire.fields import help_of
+from service.wire.zenoh import Mode as ZenohMode
+
+app = typer.Typer(help="Robot-to-human handover planning.", no_args_is_help=True, add_completion=False)
+app.add_typer(study_app, name="study")
+
+
+class Model(StrEnum):
+    human = "human"
+    pr2 = "pr2"
+
+
+def env_help(section: str, model: type, field: str) -> str:
+    from service.runtime.settings import Settings
+
+    return f"{help_of(model, field).removesuffix('.')}; env {Settings.env_name(section, field)}."
+
+
+@app.command()
+def urdf(
+    model: Annotated[Model, typer.Argument(help="Which model.")],
+    stature: Annotated[float | None, typer.Option(help=help_of(PersonSpec, "stature"))] = None,
+    side: Annotated[Side | None, typer.Option(help=help_of(PersonSpec, "side"))] = None,
+    torso: Annotated[float | None, typer.Option(help=help_of(RobotSpec, "torso"))] = None,
+) -> None:
+    """Print the URDF of the human arm or the PR2 arm."""
+    from pydantic import ValidationError
+
+    from kinematics import HumanArm, PR2Arm
+
+    try:
+        if model is Model.human:
+            person = PersonSpec.model_validate(set_fields(stature=stature, side=side))
+            text = HumanArm(stature=person.stature, side=person.side).urdf
+        else:
+            text = PR2Arm(torso=RobotSpec.model_validate(set_fields(torso=torso)).torso).urdf
+    except ValidationError as error:
+        raise typer.BadParameter("; ".join(f"{e['loc'][0]}: {e['msg']}" for e in error.errors())) from error
+    typer.echo(text, nl=False)
+
+
+@app.command()
+def serve(
+    host: Annotated[str | None, typer.Option(help=env_help("http", HttpSettings, "host"))] = None,
+    port: Annotated[int | None, typer.Option(help=env_help("http", HttpSettings, "port"))] = None,
+    workers: Annotated[int | None, typer.Option(help=env_help("compute", ComputeSettings, "workers"))] = None,
+    zenoh: Annotated[
+        bool | None, typer.Option("--zenoh/--no-zenoh", help=env_help("zenoh", ZenohSettings, "enabled"))
+    ] = None,
+    zenoh_mode: Annotated[ZenohMode | None, typer.Option(help=env_help("zenoh", ZenohSettings, "mode"))] = None,
+    zenoh_listen: Annotated[
+        list[str] | None, typer.Option(help=f"{env_help('zenoh', ZenohSettings, 'listen')} Repeatable; '' for none.")
+    ] = None,
+    zenoh_connect: Annotated[
+        list[str] | None, typer.Option(help=f"{env_help('zenoh', ZenohSettings, 'connect')} Repeatable.")
+    ] = None,
+) -> None:
+    """Run the HTTP planning service, and zenoh with --zenoh (settings from HANDOVER_* variables, overridden by
+    these options)."""
+    from service.http.app import serve as run_server
+    from service.runtime.errors import SettingsError
+    from service.runtime.settings import Settings
+
+    try:
+        settings = Settings.from_env(
+            http={"host": host, "port": port},
+            compute={"workers": workers},
+            zenoh={
+                "enabled": zenoh,
+                "mode": zenoh_mode,
+                "listen": zenoh_listen or None,
+                "connect": zenoh_connect or None,
+            },
+        )
+    except SettingsError as error:
+        typer.echo(str(error), err=True)
+        raise typer.Exit(2) from error
+    url = f"http://{settings.http.host}:{settings.http.port}"
+    typer.echo(
+        f"Handover planner on {url} (API docs at {url}/docs). A first request:\n"
+        f"  curl -s {url}/v1/plan -H 'content-type: application/json' "
+        """-d '{"object": "mug", "goals": ["shelf_right_upright"], "top_k": 3}'""",
+        err=True,
+    )
+    run_server(settings)
+
+
+@app.command()
+def plan(
+    obj: Annotated[str, typer.Argument(metavar="OBJECT", help="A built-in object (see `handover objects`).")],
+    goal: Goals = None,
+    metric: Annotated[Metric | None, typer.Option(help=help_of(PlanRequest, "metric"))] = None,
+    resolution: Resolution = None,
+    region: Region = None,
+    orientations: Orientations = None,
+    top_k: TopK = None,
+    seed: Seed = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the PlanResponse as JSON.")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Draw the best plan into this PNG file.")] = None,
+) -> None:
+    """Plan a handover of a built-in object in-process and print the ranked plans (human grasp grid at
+    --resolution)."""
+    from service.core.errors import PlanningError
+    from service.runtime.errors import RequestError
+    from service.runtime.planning import run_plan
+    from service.wire.fields import plan_request
+
+    try:
+        request = plan_request(
+            obj,
+            goal,
+            resolution,
+            counts=region,
+            orientations=orientations,
+            **set_fields(metric=metric, top_k=top_k, seed=seed),
+        )
+        response = run_plan(request)
+    except RequestError as error:
+        hint = "'OBJECT'" if error.location[0] == "object" else "'--goal'"
+        raise typer.BadParameter(error.message, param_hint=hint) from error
+    except PlanningError as error:
+        typer.echo(f"Error: {error}", err=True)
+        raise typer.Exit(1) from error
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from error
+    if as_json:
+        typer.echo(response.model_dump_json(indent=2))
+    else:
+        from service.cli.tables import plan_table
+
+        typer.echo(plan_table(response, goal or []))
+    if plot is not None:
+        if not response.plans:
+            typer.echo(f"Error: nothing to plot: {response.reason}", err=True)
+            raise typer.Exit(1)
+        from service.studies.drawing import plan_figure
+
+        plan_figure(request, response.plans[0]).savefig(plot, dpi=110, bbox_inches="tight")
+        typer.echo(f"plot: {plot}", err=as_json)
+
+
+@app.command()
+def objects(as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False) -> None:
+    """List the built-in objects and their goals."""
+    from service.cli.tables import objects_table
+    from service.runtime.catalog import object_summaries
+
+    summaries = object_summaries()
+    if as_json:
+        typer.echo(json.dumps([s.model_dump() for s in summaries], indent=2))
+    else:
+        typer.echo(objects_table(summaries))

@@ -1,0 +1,180 @@
+"""One candidate in full: every configuration available to the person at the handover with P(q), every goal
+configuration of each available grasp with P(q | g), what the model expects of each grasp, the metrics
+recomputed from them and the cost histogram. Batched over configurations and grasps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from service.core.errors import PlanningError
+from service.core.grasps import GraspSet
+from service.core.metrics import DTYPE, CandidateMetrics, candidate_metrics, reduce_solutions
+from service.core.problem import GoalSolutions, Problem, Thresholds, solve_person
+
+HISTOGRAM_BINS = 20
+
+
+@dataclass
+class Configurations:
+    """Rows of the person's arm configurations: `grasp_index` [M] (in the discretised human grasps), `q` [M, 7],
+    `cost` [M], `probability` [M] and, at goals, `goal_index` [M]."""
+
+    grasp_index: torch.Tensor
+    q: torch.Tensor
+    cost: torch.Tensor
+    probability: torch.Tensor
+    goal_index: torch.Tensor | None = None
+
+
+@dataclass
+class GraspOutlook:
+    """Each human grasp [A] the candidate leaves available, most probable first: P(g), its configurations at the
+    handover, the cheapest of them, its expected handover cost and, with goals, its expected goal cost and goal
+    configurations (0 where the person would have to regrasp)."""
+
+    grasp_index: torch.Tensor
+    probability: torch.Tensor
+    configurations: torch.Tensor
+    best_q: torch.Tensor
+    best_cost: torch.Tensor
+    expected_handover: torch.Tensor
+    expected_goal: torch.Tensor | None
+    goal_configurations: torch.Tensor | None
+
+
+@dataclass
+class Histogram:
+    """Costs of the configurations at the handover: bin `edges` [B + 1], `counts` [B] and the great / OK / bad
+    counts at `thresholds`."""
+
+    edges: torch.Tensor
+    counts: torch.Tensor
+    great: int
+    ok: int
+    bad: int
+    thresholds: Thresholds
+
+
+@dataclass
+class Detail:
+    """Every configuration of one candidate, with the model's probabilities and expectations; `most_probable`
+    and `riskiest` (largest P(q) C(q)) are rows of `handover`."""
+
+    human: GraspSet
+    world_T_object: torch.Tensor
+    object_T_tool: torch.Tensor
+    handover: Configurations
+    goal: Configurations
+    grasps: GraspOutlook
+    metrics: CandidateMetrics
+    histogram: Histogram
+    most_probable: int
+    riskiest: int
+
+    @property
+    def world_T_tool(self) -> torch.Tensor:
+        return self.world_T_object @ self.object_T_tool
+
+
+def describe(
+    problem: Problem,
+    human: GraspSet,
+    goals: GoalSolutions | None,
+    world_T_object: torch.Tensor,
+    object_T_tool: torch.Tensor,
+    free: torch.Tensor,
+) -> Detail:
+    """Every available configuration of one candidate (the human grasps `free` [K] leaves); PlanningError if
+    it leaves the person none at the handover."""
+    lam = problem.rationality
+    hand = solve_person(problem, world_T_object[None], human.object_T_grasp)  # [1, K, N]
+    valid = hand.valid[0] & free[:, None]
+    cost = hand.cost[0].to(DTYPE)
+    stats = reduce_solutions(cost[None], valid[None], lam)
+    ones = torch.ones(len(human), 1, dtype=torch.bool)
+    metrics = candidate_metrics(stats, ones, goals.costs if goals is not None else None)
+    total_Z = stats.Z.sum()
+    if total_Z == 0:
+        raise PlanningError("the candidate leaves the person no configuration at the handover")
+    weight = torch.where(valid, torch.exp(-lam * (cost - stats.shift[0])), torch.zeros_like(cost)) / total_Z
+
+    k, n = valid.nonzero(as_tuple=True)
+    handover = Configurations(grasp_index=k, q=hand.q[0, k, n], cost=cost[k, n], probability=weight[k, n])
+    risk = handover.probability * handover.cost
+    available = valid.any(-1)
+    return Detail(
+        human=human,
+        world_T_object=world_T_object,
+        object_T_tool=object_T_tool,
+        handover=handover,
+        goal=_goal_configurations(problem, goals, available),
+        grasps=_outlook(hand.q[0], cost, valid, weight, stats.Z[0], stats.E[0], goals),
+        metrics=metrics,
+        histogram=histogram(cost[valid], problem.thresholds),
+        most_probable=int(handover.probability.argmax()),
+        riskiest=int(risk.argmax()),
+    )
+
+
+def _outlook(
+    q: torch.Tensor,
+    cost: torch.Tensor,
+    valid: torch.Tensor,
+    weight: torch.Tensor,
+    Z: torch.Tensor,
+    E: torch.Tensor,
+    goals: GoalSolutions | None,
+) -> GraspOutlook:
+    """Per available grasp (of q [K, N, 7], cost, valid, weight [K, N], Z, E [K]), most probable first."""
+    available = valid.any(-1).nonzero().squeeze(-1)
+    probability = weight.sum(-1)[available]
+    order = available[torch.sort(-probability, stable=True).indices]
+    best = torch.where(valid, cost, torch.inf).argmin(-1)[order]
+    best_cost = cost[order, best]
+    expected = torch.where(Z[order] > 0, E[order] / torch.where(Z[order] > 0, Z[order], 1.0), best_cost)
+    return GraspOutlook(
+        grasp_index=order,
+        probability=weight.sum(-1)[order],
+        configurations=valid.sum(-1)[order],
+        best_q=q[order, best],
+        best_cost=best_cost,
+        expected_handover=expected,
+        expected_goal=goals.costs.expected[order] if goals is not None else None,
+        goal_configurations=goals.costs.count[order].long() if goals is not None else None,
+    )
+
+
+def _goal_configurations(problem: Problem, goals: GoalSolutions | None, available: torch.Tensor) -> Configurations:
+    """Goal configurations [K, G, N] of the `available` grasps [K], with P(q | g) normalised within each grasp
+    over every goal."""
+    if goals is None:
+        empty = torch.zeros(0, dtype=torch.long)
+        return Configurations(empty, torch.zeros(0, 7), torch.zeros(0, dtype=DTYPE), torch.zeros(0, dtype=DTYPE))
+    valid = goals.solutions.valid & available[:, None, None]
+    cost = goals.solutions.cost.to(DTYPE)
+    shift = torch.where(valid, cost, torch.inf).flatten(1).amin(-1)
+    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    weight = torch.where(valid, torch.exp(-problem.rationality * (cost - shift[:, None, None])), 0.0)
+    weight = weight / weight.flatten(1).sum(-1).clamp_min(torch.finfo(DTYPE).tiny)[:, None, None]
+    k, g, n = valid.nonzero(as_tuple=True)
+    return Configurations(
+        grasp_index=k, q=goals.solutions.q[k, g, n], cost=cost[k, g, n], probability=weight[k, g, n], goal_index=g
+    )
+
+
+def histogram(costs: torch.Tensor, thresholds: Thresholds) -> Histogram:
+    """Histogram of configuration costs and the great / OK / bad counts."""
+    top = max(float(costs.max()) if costs.numel() else 0.0, 1.5 * thresholds.bad, 1e-9)
+    great = int((costs < thresholds.great).sum())
+    bad = int((costs > thresholds.bad).sum())
+    return Histogram(
+        edges=torch.linspace(0.0, top, HISTOGRAM_BINS + 1, dtype=DTYPE),
+        counts=torch.histc(costs.to(DTYPE), bins=HISTOGRAM_BINS, min=0.0, max=top).long(),
+        great=great,
+        ok=int(costs.numel()) - great - bad,
+        bad=bad,
+        thresholds=thresholds,
+    )

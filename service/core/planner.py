@@ -1,0 +1,218 @@
+"""The expected-cost handover planner: score every candidate (robot grasp x handover pose) at once, rank them by
+a metric, and check PR2 reachability lazily down the ranking; evaluate any one candidate in full detail.
+
+Human IK runs once per (handover pose, human grasp), never per robot grasp (see `service.core.metrics`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import torch
+
+from kinematics.numeric_ik import solve_numeric
+from kinematics.se3 import invert
+from service.core.conflicts import free_grasps
+from service.core.detail import Detail, describe
+from service.core.errors import PlanningError, PlanningTimeoutError
+from service.core.grasps import GraspSet, discretise
+from service.core.metrics import CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_solutions
+from service.core.problem import GoalSolutions, Problem, solve_goals, solve_person
+from service.core.scene import HandoverRegion
+
+IK_TARGETS_PER_CHUNK = 16384  # human IK targets per batch while scoring: bounds memory
+REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
+# PR2 IK iterations per start: 20 solves 98 % of random reachable poses with 10 starts, 50 solves 99 % at 2.7x the
+# time (measured on this machine, 640 poses).
+REACH_IK_ITERATIONS = 20
+
+
+def _check(deadline: float | None, stage: str) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise PlanningTimeoutError(f"the plan exceeded its time budget while {stage}")
+
+
+@dataclass
+class Grasps:
+    """The discretised grasps of a problem and which human grasps each robot grasp leaves free."""
+
+    human: GraspSet
+    robot: GraspSet
+    free: torch.Tensor  # [K, R]
+
+
+def discretise_grasps(problem: Problem) -> Grasps:
+    human = discretise(problem.obj.human_tsrs, problem.human_resolution)
+    robot = discretise(problem.obj.robot_tsrs, problem.robot_resolution)
+    free = free_grasps(human.object_T_grasp, robot.object_T_grasp, problem.person.arm.hand, problem.clearance)
+    return Grasps(human, robot, free)
+
+
+def score_candidates(
+    problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
+) -> CandidateMetrics:
+    """Metrics [P, R] of every handover pose with every robot grasp: human IK in chunks of poses."""
+    K = len(grasps.human)
+    chunk = max(1, IK_TARGETS_PER_CHUNK // max(K, 1))
+    parts = []
+    for pose_chunk in poses.split(chunk):
+        _check(deadline, "scoring candidates")
+        solutions = solve_person(problem, pose_chunk, grasps.human.object_T_grasp)
+        parts.append(reduce_solutions(solutions.cost, solutions.valid, problem.rationality))
+    hand = GraspStats(*(torch.cat([getattr(p, f) for p in parts]) for f in ("count", "Z", "E", "S", "shift")))
+    return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
+
+
+def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Whether the PR2 reaches tool poses [B, 4, 4], and a configuration [B, 7] for each that it does.
+
+    A distance filter first (the tool within the arm's stretched length of the pan axis), then numeric IK
+    with fixed iterations, so that a pose's answer does not depend on the rest of its batch.
+    """
+    arm = problem.robot.arm
+    base_T_tool = invert(problem.robot.world_T_base) @ world_T_tool
+    near = (base_T_tool[:, :3, 3] - arm.pan_position).norm(dim=-1) <= arm.reach
+    ok = torch.zeros(world_T_tool.shape[0], dtype=torch.bool)
+    q = torch.zeros(world_T_tool.shape[0], arm.dof, dtype=torch.float64)
+    if near.any():
+        solution = solve_numeric(
+            arm, base_T_tool[near], seed=problem.seed, max_iterations=REACH_IK_ITERATIONS, early_stop=False
+        )
+        first = solution.valid.to(torch.int8).argmax(-1)
+        ok[near] = solution.valid.any(-1)
+        q[near] = solution.q[torch.arange(first.shape[0]), first]
+    return ok, q
+
+
+@dataclass
+class Search:
+    """Every candidate of a problem scored: what `select` ranks, once per metric."""
+
+    grasps: Grasps
+    poses: torch.Tensor
+    goals: GoalSolutions | None
+    metrics: CandidateMetrics
+    timings: dict[str, float]
+
+    @property
+    def candidates(self) -> int:
+        return self.poses.shape[0] * len(self.grasps.robot)
+
+
+def search(problem: Problem, region: HandoverRegion, deadline: float | None = None) -> Search:
+    """Discretise, solve the goals, and score every candidate (robot grasp x handover pose)."""
+    start = time.perf_counter()
+    grasps = discretise_grasps(problem)
+    poses = region.poses(problem.person)
+    timings = {"discretise": time.perf_counter() - start}
+    mark = time.perf_counter()
+    goals = solve_goals(problem, grasps.human)
+    timings["goal_ik"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    metrics = score_candidates(problem, grasps, poses, goals, deadline)
+    timings["score"] = time.perf_counter() - mark
+    return Search(grasps, poses, goals, metrics, timings)
+
+
+@dataclass
+class Ranked:
+    """A candidate the PR2 reaches: handover pose `pose_index`, robot grasp `robot_grasp_index`, a PR2
+    configuration `robot_q` [7], and the candidate in full."""
+
+    pose_index: int
+    robot_grasp_index: int
+    robot_q: torch.Tensor
+    detail: Detail
+
+
+@dataclass
+class Selection:
+    """The best candidates by `metric` that the PR2 reaches, and how the search went (`reason` says why when
+    there are none)."""
+
+    metric: str
+    ranked: list[Ranked]
+    available: int
+    checked: int
+    reason: str | None
+    timings: dict[str, float]
+
+
+def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: float | None = None) -> Selection:
+    """Rank the scored candidates by `metric`; the best `top_k` that the PR2 reaches, in full detail."""
+    grasps, poses = scored.grasps, scored.poses
+    timings = dict(scored.timings)
+    mark = time.perf_counter()
+    R = len(grasps.robot)
+    chosen: list[torch.Tensor] = []
+    chosen_q: list[torch.Tensor] = []
+    found = checked = 0
+    for batch in ranking(scored.metrics, metric).split(REACH_BATCH):
+        _check(deadline, "checking the PR2's reach")
+        ok, q = reach(problem, poses[batch // R] @ grasps.robot.object_T_grasp[batch % R])
+        hits = ok.nonzero().squeeze(-1)[: top_k - found]
+        chosen.append(batch[hits])
+        chosen_q.append(q[hits])
+        found += hits.shape[0]
+        if found == top_k:
+            checked += int(hits[-1]) + 1
+            break
+        checked += batch.shape[0]
+    timings["reach"] = time.perf_counter() - mark
+
+    mark = time.perf_counter()
+    ranked = []
+    indices = torch.cat(chosen).tolist() if chosen else []
+    configurations = torch.cat(chosen_q) if chosen_q else torch.zeros(0, 7, dtype=torch.float64)
+    for index, robot_q in zip(indices, configurations, strict=True):
+        p, r = divmod(index, R)
+        tool = grasps.robot.object_T_grasp[r]
+        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r])
+        ranked.append(Ranked(p, r, robot_q, detail))
+    timings["detail"] = time.perf_counter() - mark
+    timings["total"] = sum(timings.values())
+
+    available = int(scored.metrics.available.sum())
+    reason = None
+    if not ranked:
+        reason = (
+            "no candidate leaves the person a configuration at the handover"
+            if available == 0
+            else f"the PR2 reaches none of the {available} candidates that leave the person a configuration"
+        )
+    return Selection(metric, ranked, available, checked, reason, timings)
+
+
+def plan(
+    problem: Problem, region: HandoverRegion, metric: str, top_k: int, deadline: float | None = None
+) -> tuple[Search, Selection]:
+    """Score every candidate and select the best `top_k` by `metric` that the PR2 reaches, in full detail.
+
+    `deadline` (a `time.perf_counter()` value) raises PlanningTimeoutError once passed, between batches of work.
+    """
+    scored = search(problem, region, deadline)
+    return scored, select(problem, scored, metric, top_k, deadline)
+
+
+@dataclass
+class Evaluation:
+    """One candidate in full (`detail` None, and `reason` why, if it leaves the person no configuration), and a
+    PR2 configuration `robot_q` where the PR2 reaches it."""
+
+    detail: Detail | None
+    robot_q: torch.Tensor | None
+    reason: str | None
+
+
+def evaluate(problem: Problem, world_T_object: torch.Tensor, object_T_tool: torch.Tensor) -> Evaluation:
+    """One candidate in full detail (any object and tool pose, not only grid ones)."""
+    grasps = discretise_grasps(problem)
+    free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], problem.person.arm.hand, problem.clearance)
+    goals = solve_goals(problem, grasps.human)
+    try:
+        detail = describe(problem, grasps.human, goals, world_T_object, object_T_tool, free[:, 0])
+    except PlanningError as error:
+        return Evaluation(None, None, str(error))
+    ok, q = reach(problem, (world_T_object @ object_T_tool)[None])
+    return Evaluation(detail, q[0] if ok[0] else None, None if ok[0] else "the PR2 cannot reach this tool pose")

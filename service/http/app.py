@@ -1,0 +1,157 @@
+"""The HTTP adapter: a FastAPI app over the runtime's planning service (versioned under /v1), and its uvicorn
+runner. Routes decode, call `service.runtime.service.PlanningService` and encode; admission, the time budget
+and the compute pool are the runtime's, shared with the zenoh adapter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import AsyncIterator, Awaitable, Callable
+from contextlib import asynccontextmanager
+from importlib.metadata import version
+from typing import Annotated, Any
+
+import uvicorn
+from fastapi import FastAPI, Query, Request, Response
+
+from kinematics import HumanArm, PR2Arm
+from service.http.errors import ApiError, error_response, install_error_handlers
+from service.http.metrics import HttpMetrics
+from service.runtime.catalog import builtin_names, builtin_object, object_summaries
+from service.runtime.replies import INTERNAL
+from service.runtime.service import PlanningService
+from service.runtime.settings import Settings
+from service.wire import (
+    ErrorBody,
+    EvaluateRequest,
+    EvaluateResponse,
+    HealthStatus,
+    ObjectSpec,
+    ObjectSummary,
+    PersonSpec,
+    PlanRequest,
+    PlanResponse,
+    RobotSpec,
+    Side,
+)
+
+VERSION = version("handover-planner")
+XML: dict[int | str, dict[str, Any]] = {200: {"content": {"application/xml": {}}, "description": "The URDF."}}
+logger = logging.getLogger("service.http")
+PERSON, ROBOT = PersonSpec(), RobotSpec()  # the defaults of the URDF routes' parameters
+
+
+def errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI entries of the error responses a route can give."""
+    return {status: {"model": ErrorBody} for status in statuses}
+
+
+def query(model: type[Any], field: str) -> Any:
+    """A query parameter with the bounds and description of a wire model's field."""
+    info = model.model_fields[field]
+    bounds = {f.name: getattr(m, f.name) for m in info.metadata for f in dataclasses.fields(m)}
+    return Query(description=info.description, **bounds)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The service's app; `settings` default to the `HANDOVER_*` environment variables. With zenoh enabled in
+    them, its lifespan also runs the zenoh bridge (`service.zenoh.bridge`) on the same planning service."""
+    settings = Settings.from_env() if settings is None else settings
+    planning = PlanningService(settings)
+    http_metrics = HttpMetrics(planning.telemetry.registry)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        planning.start()
+        if not settings.zenoh.enabled:
+            yield
+            return
+        from service.zenoh.bridge import ZenohBridge  # zenoh is opened only here, after any fork
+
+        async with ZenohBridge(planning):
+            yield
+
+    app = FastAPI(
+        title="Handover planner",
+        version=VERSION,
+        description="Robot-to-human handover planning that minimises the person's expected ergonomic cost.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.metrics = http_metrics
+    install_error_handlers(app)
+
+    @app.middleware("http")
+    async def observe(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
+        start = time.perf_counter()
+        try:
+            response = await call_next(request)
+        except Exception:
+            logger.exception("internal error on %s %s", request.method, request.url.path)
+            response = error_response(request, INTERNAL.status, INTERNAL.kind, INTERNAL.details)
+        http_metrics.observe(request, response.status_code, time.perf_counter() - start)
+        return response
+
+    @app.post("/v1/plan", responses=errors(413, 422, 504))
+    async def plan(body: PlanRequest) -> PlanResponse:
+        """Rank every candidate (robot grasp x handover pose) and return the best the PR2 reaches."""
+        return await planning.plan(body, time.perf_counter())
+
+    @app.post("/v1/evaluate", responses=errors(413, 422, 504))
+    async def evaluate(body: EvaluateRequest) -> EvaluateResponse:
+        """Evaluate one candidate (object pose and robot grasp) in full detail."""
+        return await planning.evaluate(body, time.perf_counter())
+
+    @app.get("/v1/objects")
+    def objects() -> list[ObjectSummary]:
+        """The built-in objects: names, descriptions and goal names."""
+        return object_summaries()
+
+    @app.get("/v1/objects/{name}", responses=errors(404))
+    def object_spec(name: str) -> ObjectSpec:
+        """A built-in object's full spec (geometry, TSRs in the dict form of the TSR library, goals)."""
+        if name not in builtin_names():
+            raise ApiError(
+                404,
+                "not_found",
+                f"unknown object {name!r}; built-in objects: {list(builtin_names())}",
+                ("path", "name"),
+            )
+        return builtin_object(name)
+
+    @app.get("/v1/models/human.urdf", response_class=Response, responses={**XML, **errors(422)})
+    def human_urdf(
+        stature: Annotated[float, query(PersonSpec, "stature")] = PERSON.stature,
+        side: Annotated[Side, query(PersonSpec, "side")] = PERSON.side,
+    ) -> Response:
+        """The URDF of the person's arm model."""
+        return Response(HumanArm(stature=stature, side=side).urdf, media_type="application/xml")
+
+    @app.get("/v1/models/pr2.urdf", response_class=Response, responses={**XML, **errors(422)})
+    def pr2_urdf(
+        torso: Annotated[float, query(RobotSpec, "torso")] = ROBOT.torso,
+    ) -> Response:
+        """The URDF of the PR2's right arm at a torso lift."""
+        return Response(PR2Arm(torso=torso).urdf, media_type="application/xml")
+
+    @app.get("/healthz")
+    async def healthz() -> HealthStatus:
+        """Liveness and load: computations running and waiting for a worker."""
+        running, waiting = planning.pool.stats()
+        return HealthStatus(version=VERSION, workers=settings.compute.workers, running=running, waiting=waiting)
+
+    @app.get("/metrics", response_class=Response)
+    async def metrics(request: Request) -> Response:
+        """Prometheus metrics (text format; OpenMetrics if the Accept header asks for it)."""
+        body, content_type = planning.telemetry.render(request.headers.get("accept"))
+        return Response(body, media_type=content_type)
+
+    return app
+
+
+def serve(settings: Settings) -> None:
+    """Run the service with uvicorn (and zenoh, if enabled) until interrupted."""
+    logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    uvicorn.run(create_app(settings), host=settings.http.host, port=settings.http.port, log_level=settings.log_level)

@@ -1,0 +1,33 @@
+"""Planning a wire request in this process: the one entry point of every adapter (HTTP and zenoh through the
+compute pool, the CLI and the studies directly)."""
+
+from __future__ import annotations
+
+from service.core import planner
+from service.core.planner import Search
+from service.core.problem import Problem
+from service.runtime.poses import pose_to_matrix
+from service.runtime.problems import build_problem, region
+from service.runtime.responses import evaluate_response, plan_response
+from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+
+
+def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanResponse:
+    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeoutError is raised."""
+    problem = build_problem(request)
+    scored, selection = planner.plan(problem, region(request.region), request.metric, request.top_k, deadline)
+    return plan_response(problem, scored, selection)
+
+
+def run_evaluate(request: EvaluateRequest) -> EvaluateResponse:
+    """Evaluate one candidate of a request in full."""
+    problem = build_problem(request)
+    evaluation = planner.evaluate(
+        problem, pose_to_matrix(request.world_T_object), pose_to_matrix(request.object_T_tool)
+    )
+    return evaluate_response(problem, evaluation)
+
+
+def select_plans(problem: Problem, scored: Search, metric: str, top_k: int) -> PlanResponse:
+    """The best `top_k` plans by `metric` of a scored search (the studies score once, select per metric)."""
+    return plan_response(problem, scored, planner.select(problem, scored, metric, top_k))

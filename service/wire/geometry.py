@@ -1,0 +1,97 @@
+"""Poses, rigid transforms and Task Space Regions on the wire (`geometry_msgs/Pose` shapes, the TSR library's
+dict form). Every model refuses unknown fields, so a misspelt key is an error that names it."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+RIGID_TOLERANCE = 1e-6
+UNIT_QUATERNION_TOLERANCE = 1e-3
+
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Row4 = Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]
+Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
+Bound = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Vector3(Strict):
+    x: FiniteFloat
+    y: FiniteFloat
+    z: FiniteFloat
+
+
+class Quaternion(Strict):
+    """A unit quaternion {x, y, z, w}; a norm off by more than 1e-3 is refused, not normalised."""
+
+    x: FiniteFloat
+    y: FiniteFloat
+    z: FiniteFloat
+    w: FiniteFloat
+
+    @model_validator(mode="after")
+    def _unit(self) -> Quaternion:
+        norm = math.sqrt(self.x**2 + self.y**2 + self.z**2 + self.w**2)
+        if abs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE:
+            raise ValueError(f"quaternion norm is {norm:.6g}, expected 1 (within {UNIT_QUATERNION_TOLERANCE})")
+        return self
+
+
+class Pose(Strict):
+    """`geometry_msgs/Pose`: the pose of a frame in a parent frame."""
+
+    position: Vector3
+    orientation: Quaternion = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+
+
+def check_rigid(matrix: list[list[float]]) -> list[list[float]]:
+    """Refuse a 4x4 matrix that is not a rigid transform (orthonormal rotation, det +1, last row 0 0 0 1)."""
+    if any(abs(a - b) > RIGID_TOLERANCE for a, b in zip(matrix[3], (0.0, 0.0, 0.0, 1.0), strict=True)):
+        raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3]}")
+    rotation = [row[:3] for row in matrix[:3]]
+    for i in range(3):
+        for j in range(3):
+            dot = sum(rotation[k][i] * rotation[k][j] for k in range(3))
+            if abs(dot - (1.0 if i == j else 0.0)) > RIGID_TOLERANCE:
+                raise ValueError("rotation part is not orthonormal (columns must be unit and perpendicular)")
+    (a, b, c), (d, e, f), (g, h, k) = rotation
+    if a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g) < 0:
+        raise ValueError("rotation part is a reflection (determinant -1)")
+    return matrix
+
+
+class TSRSpec(Strict):
+    """A Task Space Region in the dict form of the TSR library (`manipindex`, `bodyandlink` accepted as there).
+
+    Bw rows: x, y, z (metres), roll, pitch, yaw (radians); columns: min, max.
+    """
+
+    name: str = ""
+    T0_w: Matrix4
+    Tw_e: Matrix4
+    Bw: Annotated[list[Bound], Field(min_length=6, max_length=6)]
+    manipindex: int = -1
+    bodyandlink: str = "NULL"
+
+    @field_validator("T0_w", "Tw_e")
+    @classmethod
+    def _rigid(cls, value: list[list[float]]) -> list[list[float]]:
+        return check_rigid(value)
+
+    @field_validator("Bw")
+    @classmethod
+    def _bounds(cls, value: list[list[float]]) -> list[list[float]]:
+        names = ("x", "y", "z", "roll", "pitch", "yaw")
+        for row, (low, high) in zip(names, value, strict=True):
+            if low > high:
+                raise ValueError(f"row {row}: min {low} is above max {high}")
+        for row, (low, high) in zip(names[3:], value[3:], strict=True):
+            if high - low > 2 * math.pi + 1e-9:
+                raise ValueError(f"row {row}: [{low}, {high}] spans more than a full turn")
+        return value
