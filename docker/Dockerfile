@@ -8,8 +8,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
-# The CPU wheel first, from PyTorch's index: PyPI's Linux torch is a CUDA build of several GB. The project's
-# torch>=2.4 is then satisfied and installs nothing more.
+# The CPU wheel first, from PyTorch's index: PyPI's Linux torch is a CUDA build of several GB. The server
+# extra's torch>=2.4 is then satisfied and installs nothing more.
 RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
 
 WORKDIR /app
@@ -17,7 +17,8 @@ COPY pyproject.toml README.md ./
 COPY kinematics ./kinematics
 COPY service ./service
 COPY clients ./clients
-RUN pip install . && useradd --create-home --uid 10001 handover
+# Serving only: the studies' SciPy and matplotlib (the `studies` extra) stay out of the image.
+RUN pip install ".[server]" && useradd --create-home --uid 10001 handover
 
 USER handover
 EXPOSE 8000

@@ -15,12 +15,12 @@ services:
     depends_on:
       - zenoh
     environment:
-      HANDOVER_WORKERS: "2"
-      HANDOVER_MAX_CANDIDATES: "500000"
-      HANDOVER_MAX_HUMAN_IK_TARGETS: "2000000"
-      HANDOVER_PLAN_TIME_BUDGET_S: "30"
+      HANDOVER_COMPUTE_WORKERS: "2"
+      HANDOVER_LIMITS_MAX_CANDIDATES: "500000"
+      HANDOVER_LIMITS_MAX_HUMAN_IK_TARGETS: "2000000"
+      HANDOVER_COMPUTE_PLAN_TIME_BUDGET_S: "30"
       # The planner joins the router as a zenoh client.
-      HANDOVER_ZENOH: "1"
+      HANDOVER_ZENOH_ENABLED: "1"
       HANDOVER_ZENOH_MODE: client
       HANDOVER_ZENOH_CONNECT: tcp/zenoh:7447
     ports:

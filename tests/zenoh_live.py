@@ -61,7 +61,7 @@ class Planner:
 
     def start(self) -> Planner:
         args = self.arguments()
-        env = {**os.environ, "HANDOVER_LOG_LEVEL": "info", "HANDOVER_WORKERS": "1"}
+        env = {**os.environ, "HANDOVER_LOG_LEVEL": "info", "HANDOVER_COMPUTE_WORKERS": "1"}
         with self.log.open("wb") as log:  # the child writes to its own copy of the file
             self.process = subprocess.Popen([HANDOVER, *args], env=env, stdout=log, stderr=subprocess.STDOUT)
         return self

@@ -97,7 +97,12 @@ def serve(
         """-d '{"object": "mug", "goals": ["shelf_right_upright"], "top_k": 3}'""",
         err=True,
     )
-    run_server(settings)
+    if settings.zenoh.enabled:
+        from service.zenoh.bridge import ZenohBridge
+
+        run_server(settings, [ZenohBridge])
+    else:
+        run_server(settings)
 
 
 @app.command()

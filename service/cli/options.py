@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -20,6 +20,6 @@ TopK = Annotated[int | None, typer.Option(help=help_of(PlanRequest, "top_k"))]
 Seed = Annotated[int | None, typer.Option(help=help_of(ProblemSpec, "seed"))]
 
 
-def set_fields(**values: object) -> dict[str, object]:
+def set_fields(**values: Any) -> dict[str, Any]:
     """The options given (not None), as request fields: the wire defaults stand for the rest."""
     return {k: v for k, v in values.items() if v is not None}

@@ -8,8 +8,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
+from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from importlib.metadata import version
 from typing import Annotated, Any
 
@@ -55,9 +55,13 @@ def query(model: type[Any], field: str) -> Any:
     return Query(description=info.description, **bounds)
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The service's app; `settings` default to the `HANDOVER_*` environment variables. With zenoh enabled in
-    them, its lifespan also runs the zenoh bridge (`service.zenoh.bridge`) on the same planning service."""
+Companion = Callable[[PlanningService], AbstractAsyncContextManager[object]]
+
+
+def create_app(settings: Settings | None = None, companions: Sequence[Companion] = ()) -> FastAPI:
+    """The service's app; `settings` default to the `HANDOVER_*` environment variables. Its lifespan starts the
+    planning service, then runs each companion on it (another transport, e.g. the zenoh bridge) while it serves:
+    opened after any fork of a process manager, closed before the process exits."""
     settings = Settings.from_env() if settings is None else settings
     planning = PlanningService(settings)
     http_metrics = HttpMetrics(planning.telemetry.registry)
@@ -65,12 +69,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         planning.start()
-        if not settings.zenoh.enabled:
-            yield
-            return
-        from service.zenoh.bridge import ZenohBridge  # zenoh is opened only here, after any fork
-
-        async with ZenohBridge(planning):
+        async with AsyncExitStack() as stack:
+            for companion in companions:
+                await stack.enter_async_context(companion(planning))
             yield
 
     app = FastAPI(
@@ -151,7 +152,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     return app
 
 
-def serve(settings: Settings) -> None:
-    """Run the service with uvicorn (and zenoh, if enabled) until interrupted."""
+def serve(settings: Settings, companions: Sequence[Companion] = ()) -> None:
+    """Run the service with uvicorn, and its companions, until interrupted."""
     logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    uvicorn.run(create_app(settings), host=settings.http.host, port=settings.http.port, log_level=settings.log_level)
+    app = create_app(settings, companions)
+    uvicorn.run(app, host=settings.http.host, port=settings.http.port, log_level=settings.log_level)

@@ -123,7 +123,9 @@ class Settings(BaseSettings):
         unknown = sorted(name for name in os.environ if name.startswith(ENV_PREFIX) and name not in known)
         if unknown:
             raise SettingsError(f"unknown settings variable(s) {unknown}; known: {sorted(known)}")
-        overrides = {s: {k: v for k, v in values.items() if v is not None} for s, values in sections.items()}
+        overrides: dict[str, Any] = {
+            section: {k: v for k, v in values.items() if v is not None} for section, values in sections.items()
+        }
         try:
             return cls(**overrides)
         except ValidationError as error:

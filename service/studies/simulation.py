@@ -117,7 +117,7 @@ def run_simulation_study(
 ) -> Path:
     """Write the simulation study's report into `folder`."""
     request = request or PlanRequest(object="mug")
-    objects = objects or builtin_names()
+    objects = objects or list(builtin_names())
     parameters = {"request": request.model_dump(mode="json"), "objects": objects, "goals_per_object": goals_per_object}
     report = Report(folder, "Simulation study", parameters)
     rows = simulate(request, objects, goals_per_object, progress)

@@ -59,8 +59,8 @@ class ObjectSpec(Strict):
     shapes: Annotated[list[Shape], Field(min_length=1)]
     human_grasps: Annotated[list[TSRSpec], Field(min_length=1)]
     robot_grasps: Annotated[list[TSRSpec], Field(min_length=1)]
-    goals: Annotated[list[Goal], Field(default_factory=list)]
-    user_study_goals: Annotated[list[Goal], Field(default_factory=list)]
+    goals: list[Goal] = Field(default_factory=list)
+    user_study_goals: list[Goal] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _unique_names(self) -> ObjectSpec:

@@ -93,10 +93,9 @@ class ProblemSpec(Strict):
     discretisation."""
 
     object: Annotated[str, Field(min_length=1)] | ObjectSpec
-    goals: Annotated[
-        list[Annotated[str, Field(min_length=1)] | Pose],
-        Field(default_factory=list, description="Goals of the object, alternatives."),
-    ]
+    goals: list[Annotated[str, Field(min_length=1)] | Pose] = Field(
+        default_factory=list, description="Goals of the object, alternatives."
+    )
     rationality: Annotated[
         float, Field(ge=0, le=1000, allow_inf_nan=False, description="The choice model's lambda.")
     ] = 10.0

@@ -18,12 +18,10 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-import service.http
-from service.cli import app as cli
-from service.http import create_app
-from service.settings import Settings
-from service.zenoh_settings import ENV as ZENOH_ENV
-from service.zenoh_settings import ZenohSettings
+import service.http.app
+from service.cli.main import app as cli
+from service.http.app import create_app
+from service.runtime.settings import Settings
 from tests.live import LiveServer, loopback_socket
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -72,7 +70,7 @@ def test_base_image_and_the_pinned_cpu_torch_before_the_project():
     assert steps("FROM") == ["python:3.11-slim"]
     runs = steps("RUN")
     torch = next(i for i, run in enumerate(runs) if "torch==" in run)
-    project = next(i for i, run in enumerate(runs) if re.search(r"pip install \.(\s|$)", run))
+    project = next(i for i, run in enumerate(runs) if re.search(r"pip install \S*\.\[", run))
     assert torch < project
     assert "--index-url https://download.pytorch.org/whl/cpu" in runs[torch]
     pin = re.search(r"torch==(\S+)", runs[torch])
@@ -103,18 +101,26 @@ def test_runs_as_a_user_it_creates_not_root():
 def test_cmd_is_the_handover_entry_point_and_parses(monkeypatch):
     command = exec_form(steps("CMD")[0])
     assert command[0] in PYPROJECT["project"]["scripts"]
-    assert PYPROJECT["project"]["scripts"][command[0]] == "service.cli:app"
-    for field in Settings.model_fields:
-        monkeypatch.delenv(Settings.env_name(field), raising=False)
+    assert PYPROJECT["project"]["scripts"][command[0]] == "service.cli.main:app"
+    for name in Settings.env_names():
+        monkeypatch.delenv(name, raising=False)
     served: list[Settings] = []
-    monkeypatch.setattr(service.http, "serve", served.append)
+    monkeypatch.setattr(service.http.app, "serve", lambda settings, *companions: served.append(settings))
     result = CliRunner().invoke(cli, command[1:])
     assert result.exit_code == 0, result.output
-    assert served[0].host == "0.0.0.0" and served[0].port == int(steps("EXPOSE")[0])
+    assert served[0].http.host == "0.0.0.0" and served[0].http.port == int(steps("EXPOSE")[0])
+
+
+def test_the_image_installs_serving_only():
+    """The server extra, not the studies' plotting stack nor the test tools."""
+    extras = re.search(r"pip install \S*\.\[([a-z,]+)\]", " ".join(steps("RUN")))
+    assert extras and extras.group(1).split(",") == ["server"]
+    server = " ".join(PYPROJECT["project"]["optional-dependencies"]["server"])
+    assert "torch" in server and "fastapi" in server and "scipy" not in server and "matplotlib" not in server
 
 
 def test_exposed_port_is_the_default_port():
-    assert steps("EXPOSE") == [str(Settings().port)]
+    assert steps("EXPOSE") == [str(Settings().http.port)]
 
 
 def test_healthcheck_hits_an_app_route_and_works_against_a_server():
@@ -122,7 +128,7 @@ def test_healthcheck_hits_an_app_route_and_works_against_a_server():
     assert len(check) == 1
     command = exec_form(check[0].split(" CMD ", 1)[1])
     url = re.search(r"http://127\.0\.0\.1:(\d+)(/\S*?)'", " ".join(command))
-    assert url and int(url.group(1)) == Settings().port
+    assert url and int(url.group(1)) == Settings().http.port
     routes = {getattr(route, "path", None) for route in create_app(Settings()).routes}
     assert url.group(2) in routes
     with LiveServer() as live:
@@ -140,19 +146,22 @@ def test_compose_builds_this_dockerfile_and_publishes_the_default_port(compose):
     planner = compose["services"]["planner"]
     context = (COMPOSE.parent / planner["build"]["context"]).resolve()
     assert context == ROOT and (context / planner["build"]["dockerfile"]).resolve() == DOCKERFILE
-    port = Settings().port
+    port = Settings().http.port
     assert planner["ports"] == [f"{port}:{port}"]
     assert "zenoh" in planner["depends_on"]
 
 
-def test_compose_settings_are_the_service_settings(compose):
+def test_compose_settings_are_the_service_settings(compose, monkeypatch):
     environment = compose["services"]["planner"]["environment"]
-    names = {Settings.env_name(field) for field in Settings.model_fields} | set(ZENOH_ENV.values())
-    assert set(environment) <= names
-    settings = Settings.from_env({k: v for k, v in environment.items() if k not in ZENOH_ENV.values()})
-    assert settings.workers == 2 and settings.plan_time_budget_s == 30
+    assert set(environment) <= set(Settings.env_names())
+    for name in Settings.env_names():
+        monkeypatch.delenv(name, raising=False)
+    for name, value in environment.items():
+        monkeypatch.setenv(name, value)
+    settings = Settings.from_env()
+    assert settings.compute.workers == 2 and settings.compute.plan_time_budget_s == 30
     # The planner joins the compose file's router as a zenoh client.
-    zenoh = ZenohSettings.from_env(environment)
+    zenoh = settings.zenoh
     assert zenoh.enabled and zenoh.mode == "client" and zenoh.connect == ["tcp/zenoh:7447"]
 
 

@@ -1,18 +1,21 @@
 """The planner end to end: determinism, the metrics' ordering on every object and goal, reachable plans whose
 numbers can be recomputed from the detailed output, pluggable costs, and bad requests."""
 
+import dataclasses
 import math
 
 import pytest
 import torch
 
 from kinematics.se3 import invert, pose_error
-from service.api import RequestError, run_evaluate, run_plan
-from service.costs import RulaScore
-from service.objects import builtin_names, builtin_object, pose_to_matrix
-from service.planner import PlanningError, Problem
-from service.scene import Person, RobotPlacement
-from service.schema import EvaluateRequest, PlanRequest
+from service.core.costs import RulaScore
+from service.core.errors import PlanningError
+from service.runtime.catalog import builtin_names, builtin_object
+from service.runtime.errors import RequestError
+from service.runtime.planning import run_evaluate, run_plan
+from service.runtime.poses import pose_to_matrix
+from service.runtime.problems import build_problem, robot
+from service.wire import EvaluateRequest, PlanRequest, RobotSpec
 
 RESOLUTION = {
     "human_resolution": {"metres": 0.04, "radians": 0.8},
@@ -41,7 +44,7 @@ def test_same_request_and_seed_give_the_same_ranked_answer():
 @pytest.mark.parametrize("name", ["glass", "mug", "pitcher", "plate"])
 def test_expected_cost_plan_is_never_worse_than_the_baselines_plans_on_any_goal(name):
     assert name in builtin_names()
-    for goal in builtin_object(name).goal_names():
+    for goal in [g.name for g in builtin_object(name).goals]:
         totals = {}
         for metric in ("expected", "average", "feasibility"):
             response = run_plan(small_request(object=name, goals=[goal], metric=metric, top_k=1))
@@ -54,12 +57,12 @@ def test_expected_cost_plan_is_never_worse_than_the_baselines_plans_on_any_goal(
 def test_plans_are_reachable_by_the_pr2_and_within_its_limits():
     request = small_request(object="glass", goals=["table_front_upright"], top_k=3)
     response = run_plan(request)
-    robot = RobotPlacement()
+    pr2 = robot(RobotSpec())
     for plan in response.plans:
         q = torch.tensor(plan.robot_q, dtype=torch.float64)
-        assert robot.arm.within_limits(q)
-        base_T_tool = invert(robot.world_T_base) @ pose_to_matrix(plan.world_T_tool)
-        distance, angle = pose_error(robot.arm.forward(q), base_T_tool)
+        assert pr2.arm.within_limits(q)
+        base_T_tool = invert(pr2.world_T_base) @ pose_to_matrix(plan.world_T_tool)
+        distance, angle = pose_error(pr2.arm.forward(q), base_T_tool)
         assert distance < 1e-4 and angle < 1e-3
         world_T_tool = pose_to_matrix(plan.world_T_object) @ pose_to_matrix(plan.object_T_tool)
         torch.testing.assert_close(world_T_tool, pose_to_matrix(plan.world_T_tool), atol=1e-6, rtol=0)
@@ -148,7 +151,7 @@ def test_a_user_cost_function_is_used_unchanged():
 
 
 def test_a_robot_grasp_that_blocks_every_human_grasp_gives_an_empty_result_with_the_reason():
-    spec = builtin_object("glass").spec.model_dump(mode="json")
+    spec = builtin_object("glass").model_dump(mode="json")
     spec["name"] = "greedy_glass"
     # Every human grasp needs the glass's side or rim; a huge clearance makes every robot grasp block them all.
     response = run_plan(small_request(object=spec, clearance=1.0))
@@ -168,12 +171,4 @@ def test_bad_requests_are_refused_with_a_reason():
     with pytest.raises(ValueError, match="rationality"):
         small_request(object="mug", rationality=-1.0)
     with pytest.raises(PlanningError, match="rationality"):
-        Problem(
-            obj=builtin_object("mug"),
-            goals=torch.zeros(0, 4, 4),
-            goal_names=(),
-            person=Person(),
-            robot=RobotPlacement(),
-            cost=RulaScore(),
-            rationality=-math.inf,
-        )
+        dataclasses.replace(build_problem(PlanRequest(object="mug")), rationality=-math.inf)

@@ -11,8 +11,8 @@ from pathlib import Path
 import httpx
 from typer.testing import CliRunner
 
-from service.cli import app
-from service.schema import ObjectSummary, PlanResponse
+from service.cli.main import app
+from service.wire import ObjectSummary, PlanResponse
 from tests.live import loopback_socket
 
 runner = CliRunner()
@@ -61,7 +61,7 @@ def test_serve_runs_the_service_until_interrupted_and_its_first_request_works():
     sock = loopback_socket()
     port = sock.getsockname()[1]
     sock.close()
-    env = {**os.environ, "HANDOVER_WORKERS": "3"}
+    env = {**os.environ, "HANDOVER_COMPUTE_WORKERS": "3"}
     process = subprocess.Popen(
         [HANDOVER, "serve", "--port", str(port), "--workers", "1"], env=env, stderr=subprocess.PIPE, text=True
     )

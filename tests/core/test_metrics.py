@@ -6,7 +6,7 @@ import random
 import pytest
 import torch
 
-from service.metrics import candidate_metrics, goal_costs, ranking, reduce_solutions
+from service.core.metrics import candidate_metrics, goal_costs, ranking, reduce_solutions
 
 
 def random_problem(seed: int, P=3, K=5, N=4, R=4, G=2):

@@ -3,24 +3,20 @@
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from collections.abc import Iterator
 from typing import Any
 
-import anyio
 import httpx
 import pytest
-import torch
 from prometheus_client.parser import text_string_to_metric_families
 
-from service import api
-from service.http import ComputePool
-from service.objects import builtin_object
-from service.schema import EvaluateRequest, EvaluateResponse
-from service.settings import Settings
-from service.telemetry import Telemetry
+from service.runtime import planning
+from service.runtime import service as runtime_service
+from service.runtime.catalog import builtin_object
+from service.runtime.settings import Settings
+from service.wire import EvaluateRequest, EvaluateResponse
 from tests.live import TINY_PLAN, LiveServer
 
 UNIT = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -55,7 +51,7 @@ def only_error(response: httpx.Response, status: int) -> dict[str, Any]:
 
 
 def mug_with_bad_bounds() -> dict[str, Any]:
-    spec = builtin_object("mug").spec.model_dump(mode="json")
+    spec = builtin_object("mug").model_dump(mode="json")
     spec["human_grasps"][0]["Bw"][2] = [0.05, 0.01]  # z: min above max
     return spec
 
@@ -143,7 +139,7 @@ def test_objects_list_and_spec_with_tsrs_in_dict_form(http):
     spec = http.get("/v1/objects/mug").json()
     tsr = spec["human_grasps"][0]
     assert {"T0_w", "Tw_e", "Bw", "name"} <= set(tsr) and len(tsr["Bw"]) == 6 and len(tsr["T0_w"]) == 4
-    assert spec == builtin_object("mug").spec.model_dump(mode="json")
+    assert spec == builtin_object("mug").model_dump(mode="json")
 
 
 def test_unknown_object_and_route_give_404(http):
@@ -172,7 +168,9 @@ def test_urdfs_are_xml_and_bad_values_name_the_parameter(http):
 def test_searches_over_the_limits_give_413_naming_the_limit_at_once(http):
     start = time.perf_counter()
     poses = only_error(http.post("/v1/plan", json={**TINY_PLAN, "region": {"counts": [50, 50, 50]}}), 413)
-    assert "candidates" in poses["msg"] and "500,000" in poses["msg"] and "HANDOVER_MAX_CANDIDATES" in poses["msg"]
+    assert (
+        "candidates" in poses["msg"] and "500,000" in poses["msg"] and "HANDOVER_LIMITS_MAX_CANDIDATES" in poses["msg"]
+    )
     assert "4,000,000 handover poses" in poses["msg"]
     fine = {**TINY_PLAN, "human_resolution": {"metres": 1e-5, "radians": 1e-5}}
     targets = only_error(http.post("/v1/plan", json=fine), 413)
@@ -186,7 +184,7 @@ def test_searches_over_the_limits_give_413_naming_the_limit_at_once(http):
 
 
 def test_a_plan_past_the_time_budget_gives_504():
-    with LiveServer(Settings(plan_time_budget_s=0.001)) as live, httpx.Client(base_url=live.url) as http:
+    with LiveServer(Settings(compute={"plan_time_budget_s": 0.001})) as live, httpx.Client(base_url=live.url) as http:
         detail = only_error(http.post("/v1/plan", json=TINY_PLAN), 504)
         assert detail["type"] == "timeout" and "time budget" in detail["msg"] and "0.001 s" in detail["msg"]
         assert_serving(http)
@@ -196,7 +194,7 @@ def test_an_internal_error_is_logged_not_shown(http, monkeypatch, caplog):
     def broken(request: Any, deadline: float | None = None) -> Any:
         raise RuntimeError("secret internals")
 
-    monkeypatch.setattr(api, "run_plan", broken)
+    monkeypatch.setattr(runtime_service, "run_plan", broken)
     with caplog.at_level(logging.ERROR, logger="service.http"):
         response = http.post("/v1/plan", json=TINY_PLAN)
     detail = only_error(response, 500)
@@ -209,7 +207,7 @@ def test_an_internal_error_is_logged_not_shown(http, monkeypatch, caplog):
 
 def test_healthz_answers_while_plans_run():
     busy = {**TINY_PLAN, "region": {"counts": [2, 2, 2], "orientations": 16}, "top_k": 3}
-    with LiveServer(Settings(workers=1)) as live, httpx.Client(base_url=live.url, timeout=30) as http:
+    with LiveServer(Settings(compute={"workers": 1})) as live, httpx.Client(base_url=live.url, timeout=30) as http:
         statuses: list[int] = []
 
         def post() -> None:
@@ -271,23 +269,10 @@ def test_openapi_docs_list_the_routes(http):
     assert "413" in paths["/v1/plan"]["post"]["responses"] and "504" in paths["/v1/plan"]["post"]["responses"]
 
 
-def test_the_pool_runs_jobs_off_the_loop_with_its_torch_threads():
-    threads = torch.get_num_threads() + 1  # not what a new thread would get anyway
-    pool = ComputePool(size=2, torch_threads=threads, telemetry=Telemetry())
-
-    async def run() -> tuple[int, bool]:
-        pool.start()
-        loop_thread = threading.get_ident()
-        return await pool.run(lambda: (torch.get_num_threads(), threading.get_ident() != loop_thread), math.inf)
-
-    assert anyio.run(run) == (threads, True)
-    assert torch.get_num_threads() == threads - 1
-
-
 def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch):
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     request = {"object": "mug", "human_resolution": TINY_PLAN["human_resolution"]}
-    answer = api.run_evaluate(
+    answer = planning.run_evaluate(
         EvaluateRequest.model_validate({**request, "world_T_object": pose, "object_T_tool": pose})
     )
 
@@ -295,8 +280,8 @@ def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch
         time.sleep(0.6)
         return answer
 
-    monkeypatch.setattr(api, "run_evaluate", slow)
-    with LiveServer(Settings(workers=1, plan_time_budget_s=0.3)) as live:
+    monkeypatch.setattr(runtime_service, "run_evaluate", slow)
+    with LiveServer(Settings(compute={"workers": 1, "plan_time_budget_s": 0.3})) as live:
 
         def post(results: list[httpx.Response]) -> None:
             with httpx.Client(base_url=live.url, timeout=30) as own:

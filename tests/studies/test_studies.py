@@ -6,11 +6,13 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from service.schema import PlanRequest
+from service.cli.studies import study_app
+from service.core.problem import Problem
+from service.runtime.catalog import builtin_object
 from service.studies.case import run_case_studies
-from service.studies.cli import study_app
 from service.studies.simulation import run_simulation_study
 from service.studies.users import cronbach_alpha, run_user_study
+from service.wire import PlanRequest
 
 SMALL = PlanRequest.model_validate(
     {
@@ -59,7 +61,7 @@ def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines
 
 
 def test_user_study_reports_the_four_measures_and_favours_expected_cost(tmp_path):
-    run_user_study(tmp_path, SMALL, people=4, goals=3, seed=1, progress=False)
+    run_user_study(tmp_path, SMALL.model_copy(update={"seed": 1}), people=4, goals=3, progress=False)
     text = (tmp_path / "report.md").read_text()
     assert "Table 2" in text and "Table 3" in text and "Cronbach's alpha" in text
     for knowledge in ("myopic", "aware"):
@@ -82,7 +84,47 @@ def test_cronbach_alpha_of_identical_items_is_one_and_of_unrelated_items_near_ze
 
 def test_study_command_line_writes_a_report(tmp_path):
     result = CliRunner().invoke(
-        study_app, ["case", "--out", str(tmp_path), "--orientations", "12", "--metres", "0.04", "--radians", "0.8"]
+        study_app, ["case", "--out", str(tmp_path), "--orientations", "12", "--resolution", "0.04", "0.8"]
     )
     assert result.exit_code == 0, result.output
     assert (tmp_path / "report.md").exists()
+
+
+def test_the_requests_settings_reach_every_condition_of_every_study(tmp_path, monkeypatch):
+    """Every problem any study builds (the planner's and each simulated person's) keeps the request's search
+    and scene settings; only the person's model differs where a study simulates other people."""
+    request = SMALL.model_copy(
+        update={
+            "swivel_samples": 7,
+            "clearance": 0.02,
+            "regrasp_penalty": 2.5,
+            "robot_resolution": SMALL.robot_resolution.model_copy(update={"metres": 0.05, "radians": 0.9}),
+            "robot": SMALL.robot.model_copy(update={"torso": 0.25}),
+            "seed": 3,
+        }
+    )
+    built: list[Problem] = []
+    check = Problem.__post_init__
+    monkeypatch.setattr(Problem, "__post_init__", lambda self: (built.append(self), check(self))[1])
+    run_case_studies(tmp_path / "case", request, goal="rack_front_upside_down")
+    run_simulation_study(tmp_path / "simulation", request, objects=["mug", "plate"], goals_per_object=2, progress=False)
+    run_user_study(tmp_path / "users", request, people=2, goals=2, progress=False)
+    expected = {
+        "swivel_samples": 7,
+        "clearance": 0.02,
+        "regrasp_penalty": 2.5,
+        "human_resolution": (0.04, 0.8),
+        "robot_resolution": (0.05, 0.9),
+        "seed": 3,
+    }
+    for problem in built:
+        assert {name: getattr(problem, name) for name in expected} == expected
+        assert problem.robot.torso == 0.25 and problem.robot.x == request.robot.x
+    conditions = {(p.obj.name, p.goal_names) for p in built}
+    mug, plate = builtin_object("mug"), builtin_object("plate")
+    wanted = {("mug", ()), ("mug", ("rack_front_upside_down",))}
+    wanted |= {(o.name, (g.name,)) for o in (mug, plate) for g in o.goals[:2]}
+    wanted |= {("mug", (g.name,)) for g in mug.user_study_goals[:2]}
+    assert wanted <= conditions
+    simulated = [p for p in built if p.rationality != request.rationality]
+    assert len(simulated) >= 2 * 2  # each simulated person at each user-study goal
