@@ -58,7 +58,7 @@ def free_port() -> int:
 
 def start_server(port: int, torch_threads: int) -> subprocess.Popen[bytes]:
     handover = Path(sys.executable).with_name("handover")
-    env = {**os.environ, "HANDOVER_LOG_LEVEL": "warning", "HANDOVER_TORCH_THREADS": str(torch_threads)}
+    env = {**os.environ, "HANDOVER_LOG_LEVEL": "warning", "HANDOVER_COMPUTE_TORCH_THREADS": str(torch_threads)}
     return subprocess.Popen([handover, "serve", "--port", str(port)], env=env, stderr=subprocess.DEVNULL)
 
 

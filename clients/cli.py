@@ -3,6 +3,7 @@ commands). Torch-free, like the rest of `clients`; its help and defaults come fr
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -49,6 +50,15 @@ def plan(
     joint_states: Annotated[
         str | None, typer.Option(help="Key of the robot's sensor_msgs/JointState JSON (default ROBOT_ID/joint_states).")
     ] = None,
+    urdf: Annotated[
+        Path | None,
+        typer.Option(
+            exists=True,
+            dir_okay=False,
+            readable=True,
+            help="The PR2's URDF (its robot_description) for the arm model (default: the planner's, over zenoh).",
+        ),
+    ] = None,
     approach: Annotated[float, typer.Option(min=0.0, help="Pre-handover back-off of the tool, metres.")] = 0.1,
     velocity_scale: Annotated[float, typer.Option(min=0.01, max=1.0, help="Fraction of the velocity limits.")] = 0.5,
     pubsub: Annotated[bool, typer.Option(help="Publish the request and wait for the plan (no query).")] = False,
@@ -57,20 +67,25 @@ def plan(
     connect: Connect = None,
     mode: Mode = "peer",
 ) -> None:
-    """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2."""
+    """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2.
+
+    The arm model (joints, limits, velocity limits) is the chain torso_lift_link -> r_gripper_tool_frame of the
+    PR2's URDF: `--urdf FILE`, or else the planner's (queried on handover/v1/models/pr2.urdf).
+    """
     from pydantic import TypeAdapter
 
     from clients.executor import (
-        JOINT_NAMES,
         ExecutionError,
         Keys,
         Motion,
         Publication,
+        arm_model,
         current_state,
         prepare,
         publish,
     )
     from clients.messages import JointState
+    from clients.urdf import UrdfError
     from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError, ZenohClient
     from service.wire.fields import plan_request
 
@@ -78,21 +93,31 @@ def plan(
         request = plan_request(obj, goal, resolution, True, region, orientations, top_k=top_k)
     except ValueError as error:
         raise typer.BadParameter(str(error)) from error
+    try:
+        arm = None if urdf is None else arm_model(urdf.read_bytes())
+    except UrdfError as error:  # a bad file is a bad parameter (exit 2), said in one plain line
+        typer.echo(f"Error: --urdf {urdf}: {error}", err=True)
+        raise typer.Exit(2) from error
     motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
     with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode, timeout_s=timeout) as client:
         try:
+            if arm is None:
+                arm = arm_model(client.pr2_urdf())
             response = client.submit(request, robot_id).result(timeout) if pubsub else client.plan(request)
             if current is None:
                 state = current_state(client.session, joint_states or f"{robot_id}/joint_states", timeout)
             else:
-                state = JointState(name=list(JOINT_NAMES), position=list(current))
+                state = JointState(name=list(arm.joint_names), position=list(current))
+        except UrdfError as error:
+            typer.echo(f"Error: the planner's URDF of the PR2: {error}", err=True)
+            raise typer.Exit(1) from error
         except (ServiceError, NoPlannerError, PlannerTimeoutError, TimeoutError) as error:
             typer.echo(f"Error: {error}", err=True)
             raise typer.Exit(1) from error
         problems = [] if response.plans else [response.reason or "no plan"]
         for candidate in response.plans:
             try:
-                publications = prepare(candidate, state, motion, Keys.of(robot_id))
+                publications = prepare(arm, candidate, state, motion, Keys.of(robot_id))
             except ExecutionError as error:
                 problems.append(f"plan {candidate.rank}: {error}")
                 continue

@@ -1,4 +1,5 @@
-"""The error a client raises when the service answers with an error, over HTTP or zenoh alike."""
+"""The clients' errors: `ClientError` is the base of every error the robot side raises on purpose; `ServiceError`
+is the service answering with an error, over HTTP or zenoh alike."""
 
 from __future__ import annotations
 
@@ -7,7 +8,11 @@ from pydantic import ValidationError
 from service.wire import ErrorBody
 
 
-class ServiceError(Exception):
+class ClientError(Exception):
+    """An error of the robot side (the HTTP and zenoh clients, the executor) that it reports with a message."""
+
+
+class ServiceError(ClientError):
     """The service answered with an error: `status_code` (HTTP's statuses, over zenoh too), `body` (its
     `ErrorBody`, or None when the answer was not one, e.g. from a proxy) and the raw `text`."""
 

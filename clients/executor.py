@@ -1,8 +1,11 @@
 """Executing a plan on the PR2's right arm: check the planned configuration, move there through a pre-handover
 pose, then open the gripper; the commands are ROS-shaped JSON on zenoh keys (or printed, in a dry run).
 
-- The plan's configuration must be finite, of the 7 right-arm joints in the PR2's order and within the joint
-  limits (1e-6 rad of slack, then clipped); the continuous forearm and wrist rolls are wrapped into [-pi, pi).
+- The arm model is the chain `torso_lift_link` -> `r_gripper_tool_frame` of the robot's URDF (its
+  robot_description; `arm_model`, read by `clients.urdf`): joint names and order, origins, axes, joint limits and
+  velocity limits all come from there, so the executor holds no copy of the PR2's numbers.
+- The plan's configuration must be finite, of the arm's joints in the URDF's order and within the joint limits
+  (1e-6 rad of slack, then clipped); continuous joints (the PR2's forearm and wrist rolls) are wrapped into [-pi, pi).
 - Pre-handover pose: the handover pose with the tool backed off `approach_m` along its approach axis (x of
   `r_gripper_tool_frame`), solved by damped least squares from the handover configuration with the arm's forward
   kinematics here, so that the last stretch is a short straight approach to the person, not a sweep (half or a
@@ -28,27 +31,12 @@ import numpy as np
 import zenoh
 from pydantic import ValidationError
 
+from clients.errors import ClientError
 from clients.messages import Duration, JointState, JointTrajectory, JointTrajectoryPoint, Pr2GripperCommand
+from clients.urdf import Chain, read_chain
 from service.wire import Plan, Strict
 
-# The PR2's right arm as in `kinematics/pr2.py` (a test keeps them equal): joint, origin in the parent link (m),
-# axis, limits (rad; None for a continuous joint) and velocity limit (rad/s); the tool frame 0.18 m past the wrist.
-RIGHT_ARM: tuple[tuple[str, tuple[float, float, float], tuple[int, int, int], tuple[float, float] | None, float], ...]
-RIGHT_ARM = (
-    ("r_shoulder_pan_joint", (0.0, -0.188, 0.0), (0, 0, 1), (-2.2854, 0.7146), 2.088),
-    ("r_shoulder_lift_joint", (0.1, 0.0, 0.0), (0, 1, 0), (-0.5236, 1.3963), 2.082),
-    ("r_upper_arm_roll_joint", (0.0, 0.0, 0.0), (1, 0, 0), (-3.9, 0.8), 3.27),
-    ("r_elbow_flex_joint", (0.4, 0.0, 0.0), (0, 1, 0), (-2.3213, 0.0), 3.3),
-    ("r_forearm_roll_joint", (0.0, 0.0, 0.0), (1, 0, 0), None, 3.6),
-    ("r_wrist_flex_joint", (0.321, 0.0, 0.0), (0, 1, 0), (-2.094, 0.0), 3.078),
-    ("r_wrist_roll_joint", (0.0, 0.0, 0.0), (1, 0, 0), None, 3.6),
-)
-TOOL_OFFSET = 0.18
-JOINT_NAMES = tuple(joint[0] for joint in RIGHT_ARM)
-CONTINUOUS = np.array([joint[3] is None for joint in RIGHT_ARM])
-LOWER = np.array([-math.inf if joint[3] is None else joint[3][0] for joint in RIGHT_ARM])
-UPPER = np.array([math.inf if joint[3] is None else joint[3][1] for joint in RIGHT_ARM])
-VELOCITY_LIMITS = np.array([joint[4] for joint in RIGHT_ARM])
+ROOT, TIP = "torso_lift_link", "r_gripper_tool_frame"  # the right arm's chain in the PR2's URDF
 LIMIT_SLACK = 1e-6
 MAX_BACK_OFF_CHANGE = 1.0  # rad: a pre-handover configuration farther from the handover one is no short approach
 # Peaks of the minimum-jerk profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: ds/dtau 15/8, d2s/dtau2 10/sqrt(3).
@@ -57,7 +45,7 @@ OPEN = Pr2GripperCommand(position=0.08, max_effort=-1.0)
 logger = logging.getLogger("clients.executor")
 
 
-class ExecutionError(ValueError):
+class ExecutionError(ClientError, ValueError):
     """A plan or joint state the executor cannot act on (the message says why)."""
 
 
@@ -94,57 +82,46 @@ class Publication(Strict):
     message: JointTrajectory | Pr2GripperCommand
 
 
-def wrap(q: np.ndarray) -> np.ndarray:
+def arm_model(urdf: str | bytes) -> Chain:
+    """The right arm's model from the PR2's URDF text: its chain `torso_lift_link` -> `r_gripper_tool_frame`
+    (`clients.urdf.UrdfError` naming the problem if the URDF has none or one the reader cannot use)."""
+    return read_chain(urdf, ROOT, TIP)
+
+
+def wrap(arm: Chain, q: np.ndarray) -> np.ndarray:
     """Continuous joints wrapped into [-pi, pi) (values there unchanged, to the bit)."""
-    outside = CONTINUOUS & ((q < -math.pi) | (q >= math.pi))
+    outside = arm.continuous & ((q < -math.pi) | (q >= math.pi))
     return np.where(outside, (q + math.pi) % (2 * math.pi) - math.pi, q)
 
 
-def check_configuration(names: Sequence[str], q: Sequence[float], what: str) -> np.ndarray:
+def check_configuration(arm: Chain, names: Sequence[str], q: Sequence[float], what: str) -> np.ndarray:
     """`q` as an array after the checks above (continuous joints wrapped, within-slack values clipped)."""
-    if tuple(names) != JOINT_NAMES:
-        raise ExecutionError(f"{what}: expected the joints {list(JOINT_NAMES)}, got {list(names)}")
+    if tuple(names) != arm.joint_names:
+        raise ExecutionError(f"{what}: expected the joints {list(arm.joint_names)}, got {list(names)}")
     values = np.asarray(q, dtype=np.float64)
-    if values.shape != (len(JOINT_NAMES),) or not np.isfinite(values).all():
-        raise ExecutionError(f"{what}: expected {len(JOINT_NAMES)} finite joint values, got {list(q)}")
-    values = wrap(values)
-    outside = (values < LOWER - LIMIT_SLACK) | (values > UPPER + LIMIT_SLACK)
+    if values.shape != (arm.dof,) or not np.isfinite(values).all():
+        raise ExecutionError(f"{what}: expected {arm.dof} finite joint values, got {list(q)}")
+    values = wrap(arm, values)
+    lower, upper = arm.lower, arm.upper
+    outside = (values < lower - LIMIT_SLACK) | (values > upper + LIMIT_SLACK)
     if outside.any():
-        bad = [f"{JOINT_NAMES[i]} = {values[i]:.4f} not in [{LOWER[i]}, {UPPER[i]}]" for i in np.flatnonzero(outside)]
+        joints = arm.joint_names
+        bad = [f"{joints[i]} = {values[i]:.4f} not in [{lower[i]}, {upper[i]}]" for i in np.flatnonzero(outside)]
         raise ExecutionError(f"{what}: outside the joint limits: {'; '.join(bad)}")
-    return np.clip(values, LOWER, UPPER)
+    return np.clip(values, lower, upper)
 
 
-def _rotation(axis: tuple[int, int, int], angle: float) -> np.ndarray:
-    x, y, z = axis
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
-
-
-def forward(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The tool pose [4, 4] in `torso_lift_link` and the geometric Jacobian [6, 7] (linear rows first) there."""
-    rotation, position = np.eye(3), np.zeros(3)
-    axes, origins = [], []
-    for (_, xyz, axis, _, _), angle in zip(RIGHT_ARM, q, strict=True):
-        position = position + rotation @ np.array(xyz)
-        axes.append(rotation @ np.array(axis, dtype=np.float64))
-        origins.append(position)
-        rotation = rotation @ _rotation(axis, float(angle))
-    tool = position + rotation @ np.array([TOOL_OFFSET, 0.0, 0.0])
-    jacobian = np.array([np.concatenate([np.cross(a, tool - o), a]) for a, o in zip(axes, origins, strict=True)]).T
-    pose = np.eye(4)
-    pose[:3, :3], pose[:3, 3] = rotation, tool
-    return pose, jacobian
-
-
-def back_off(q: np.ndarray, distance: float, iterations: int = 100, damping: float = 0.01) -> np.ndarray | None:
+def back_off(
+    arm: Chain, q: np.ndarray, distance: float, iterations: int = 100, damping: float = 0.01
+) -> np.ndarray | None:
     """A configuration within the limits with the tool `distance` back along its x axis from where `q` puts it
     (damped least squares; a joint at a limit that the step pushes out is held there), or None."""
-    target, _ = forward(q)
+    lower, upper = arm.lower, arm.upper
+    target, _ = arm.forward(q)
     target[:3, 3] -= distance * target[:3, 0]
     current = q.copy()
     for _ in range(iterations):
-        pose, jacobian = forward(current)
+        pose, jacobian = arm.forward(current)
         turn = target[:3, :3] @ pose[:3, :3].T  # small: its skew part is the rotation vector still to go
         spin = 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
         error = np.concatenate([target[:3, 3] - pose[:3, 3], spin])
@@ -155,31 +132,31 @@ def back_off(q: np.ndarray, distance: float, iterations: int = 100, damping: flo
             step = np.zeros(len(q))
             j = jacobian[:, free]
             step[free] = j.T @ np.linalg.solve(j @ j.T + damping**2 * np.eye(6), error)
-            held = free & (((current <= LOWER) & (step < 0)) | ((current >= UPPER) & (step > 0)))
+            held = free & (((current <= lower) & (step < 0)) | ((current >= upper) & (step > 0)))
             if not held.any():
                 break
             free &= ~held
-        current = np.clip(current + step, LOWER, UPPER)
+        current = np.clip(current + step, lower, upper)
     return None
 
 
-def pre_handover(q: np.ndarray, approach_m: float) -> np.ndarray:
+def pre_handover(arm: Chain, q: np.ndarray, approach_m: float) -> np.ndarray:
     """The pre-handover configuration: the tool backed off `approach_m`, or half or a quarter of it where the
     joint limits allow no more; ExecutionError if none is."""
     for distance in (approach_m, approach_m / 2, approach_m / 4):
-        found = back_off(q, distance)
+        found = back_off(arm, q, distance)
         if found is not None:
             return found
     raise ExecutionError(f"the joint limits let the tool back off not even {approach_m / 4:g} m from the handover")
 
 
-def _segment(start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> list[JointTrajectoryPoint]:
+def _segment(arm: Chain, start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> list[JointTrajectoryPoint]:
     """Minimum-jerk points from `start` (excluded) to `end` (continuous joints the short way), times from `t0`."""
-    delta = np.where(CONTINUOUS, wrap(end - start), end - start)
+    delta = np.where(arm.continuous, wrap(arm, end - start), end - start)
     distance = np.abs(delta)
     duration = float(
         max(
-            (PEAK_VELOCITY * distance / (motion.velocity_scale * VELOCITY_LIMITS)).max(),
+            (PEAK_VELOCITY * distance / (motion.velocity_scale * arm.velocity_limits)).max(),
             np.sqrt(PEAK_ACCELERATION * distance / motion.acceleration).max(),
         )
     )
@@ -202,9 +179,9 @@ def _segment(start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> l
     return points
 
 
-def trajectory(waypoints: Sequence[np.ndarray], motion: Motion) -> JointTrajectory:
-    """The right arm's trajectory through `waypoints`, at rest at each, its first point the first waypoint at 0 s."""
-    zero = [0.0] * len(JOINT_NAMES)
+def trajectory(arm: Chain, waypoints: Sequence[np.ndarray], motion: Motion) -> JointTrajectory:
+    """The arm's trajectory through `waypoints`, at rest at each, its first point the first waypoint at 0 s."""
+    zero = [0.0] * arm.dof
     first = JointTrajectoryPoint(
         positions=waypoints[0].tolist(), velocities=zero, accelerations=zero, time_from_start=Duration()
     )
@@ -212,25 +189,29 @@ def trajectory(waypoints: Sequence[np.ndarray], motion: Motion) -> JointTrajecto
     start = waypoints[0]
     for end in waypoints[1:]:
         t0 = points[-1].time_from_start.to_seconds()
-        points += _segment(start, end, motion, t0)
+        points += _segment(arm, start, end, motion, t0)
         start = np.asarray(points[-1].positions)  # continuous joints stay unwrapped along the way
-    return JointTrajectory(joint_names=list(JOINT_NAMES), points=points)
+    return JointTrajectory(joint_names=list(arm.joint_names), points=points)
 
 
-def prepare(plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()) -> list[Publication]:
-    """The arm trajectory from the `current` joint state to the plan's configuration, and the gripper's opening."""
+def prepare(
+    arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()
+) -> list[Publication]:
+    """The trajectory of `arm` (`arm_model` of the PR2's URDF) from the `current` joint state to the plan's
+    configuration, and the gripper's opening."""
     if plan.robot_q is None:
         raise ExecutionError("the plan has no PR2 configuration (the PR2 does not reach it)")
-    goal = check_configuration(plan.robot_joint_names, plan.robot_q, "the plan")
+    goal = check_configuration(arm, plan.robot_joint_names, plan.robot_q, "the plan")
     try:
-        start = check_configuration(JOINT_NAMES, current.positions(JOINT_NAMES), "the current joint state")
+        now = current.positions(arm.joint_names)
     except KeyError as error:
         raise ExecutionError(str(error.args[0])) from error
-    waypoints = [start, pre_handover(goal, motion.approach_m), goal]
-    arm = trajectory(waypoints, motion)
-    release_after = arm.points[-1].time_from_start.to_seconds() + motion.release_delay_s
+    start = check_configuration(arm, arm.joint_names, now, "the current joint state")
+    waypoints = [start, pre_handover(arm, goal, motion.approach_m), goal]
+    arm_trajectory = trajectory(arm, waypoints, motion)
+    release_after = arm_trajectory.points[-1].time_from_start.to_seconds() + motion.release_delay_s
     return [
-        Publication(key=keys.arm, after_s=0.0, message=arm),
+        Publication(key=keys.arm, after_s=0.0, message=arm_trajectory),
         Publication(key=keys.gripper, after_s=release_after, message=OPEN),
     ]
 

@@ -90,12 +90,17 @@ def object_call(name: str) -> Call[ObjectSpec]:
     return Call("GET", f"/v1/objects/{quote(name, safe='')}", model(ObjectSpec))
 
 
-def human_urdf_call(stature: float, side: str) -> Call[str]:
-    return Call("GET", "/v1/models/human.urdf", text, params={"stature": stature, "side": side})
+def given(**params: str | float | None) -> dict[str, str | float]:
+    """Query parameters that are set: the service's defaults (the wire's) stand for the rest."""
+    return {name: value for name, value in params.items() if value is not None}
 
 
-def pr2_urdf_call(torso: float) -> Call[str]:
-    return Call("GET", "/v1/models/pr2.urdf", text, params={"torso": torso})
+def human_urdf_call(stature: float | None, side: str | None) -> Call[str]:
+    return Call("GET", "/v1/models/human.urdf", text, params=given(stature=stature, side=side))
+
+
+def pr2_urdf_call(torso: float | None) -> Call[str]:
+    return Call("GET", "/v1/models/pr2.urdf", text, params=given(torso=torso))
 
 
 def health_call() -> Call[HealthStatus]:
@@ -153,12 +158,12 @@ class HandoverClient:
         """GET /v1/objects/{name}: a built-in object's spec (ServiceError 404 if unknown)."""
         return self.send(object_call(name))
 
-    def human_urdf(self, stature: float = 1.75, side: str = "right") -> str:
-        """GET /v1/models/human.urdf."""
+    def human_urdf(self, stature: float | None = None, side: str | None = None) -> str:
+        """GET /v1/models/human.urdf (the service's default person where not given)."""
         return self.send(human_urdf_call(stature, side))
 
-    def pr2_urdf(self, torso: float = 0.2) -> str:
-        """GET /v1/models/pr2.urdf."""
+    def pr2_urdf(self, torso: float | None = None) -> str:
+        """GET /v1/models/pr2.urdf (the service's default torso lift where not given)."""
         return self.send(pr2_urdf_call(torso))
 
     def health(self) -> HealthStatus:
@@ -216,10 +221,10 @@ class AsyncHandoverClient:
     async def object_spec(self, name: str) -> ObjectSpec:
         return await self.send(object_call(name))
 
-    async def human_urdf(self, stature: float = 1.75, side: str = "right") -> str:
+    async def human_urdf(self, stature: float | None = None, side: str | None = None) -> str:
         return await self.send(human_urdf_call(stature, side))
 
-    async def pr2_urdf(self, torso: float = 0.2) -> str:
+    async def pr2_urdf(self, torso: float | None = None) -> str:
         return await self.send(pr2_urdf_call(torso))
 
     async def health(self) -> HealthStatus:

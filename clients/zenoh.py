@@ -1,4 +1,5 @@
-"""The robot-side client of the planning service over zenoh: queries (plan, evaluate) and pub/sub (submit).
+"""The robot-side client of the planning service over zenoh: queries (plan, evaluate, the PR2's URDF) and pub/sub
+(submit).
 
 Results are the wire schema's models; an error answer raises `ServiceError` with its status and `ErrorBody`, as
 the HTTP client does. A query that no planner answers (none is running, or the one asked went away before
@@ -21,7 +22,7 @@ from typing import Any, TypeVar
 import zenoh
 from pydantic import BaseModel, ValidationError
 
-from clients.errors import ServiceError
+from clients.errors import ClientError, ServiceError
 from clients.retry import Retry
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
 from service.wire.zenoh import (
@@ -30,6 +31,8 @@ from service.wire.zenoh import (
     EVALUATE_KEY,
     PLAN_KEY,
     PLANS,
+    PR2_URDF_KEY,
+    URDF_ENCODING,
     Mode,
     chunk,
     plan_key,
@@ -43,11 +46,11 @@ M = TypeVar("M", bound=BaseModel)
 logger = logging.getLogger("clients.zenoh")
 
 
-class NoPlannerError(ConnectionError):
+class NoPlannerError(ClientError, ConnectionError):
     """No planner answered, after every retry."""
 
 
-class PlannerTimeoutError(TimeoutError):
+class PlannerTimeoutError(ClientError, TimeoutError):
     """A planner took the query but gave no answer within the client's timeout."""
 
 
@@ -94,13 +97,29 @@ class ZenohClient:
         """Query `handover/v1/evaluate`: one candidate in full detail."""
         return self.query(EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
 
+    def pr2_urdf(self, torso: float | None = None) -> str:
+        """Query `handover/v1/models/pr2.urdf?torso=...`: the URDF of the PR2's right arm that the planner plans
+        with (as HTTP's GET /v1/models/pr2.urdf; the planner's default torso lift where not given), e.g. for
+        `clients.executor.arm_model`; ServiceError 422 for a torso lift out of range."""
+        selector = zenoh.Selector(PR2_URDF_KEY, {} if torso is None else {"torso": repr(float(torso))})
+        result = self._ask(PR2_URDF_KEY, selector, None)
+        if isinstance(result, zenoh.Sample) and str(result.encoding) == URDF_ENCODING:
+            return result.payload.to_string()
+        raise ServiceError.from_payload(status_of(result.encoding) or 0, result.payload.to_bytes(), "zenoh")
+
     def query(self, key: str, payload: bytes, model: type[M]) -> M:
         """Send `payload` (JSON bytes) to the planner on `key` and read its answer as `model`."""
+        result = self._ask(key, key, payload)
+        return answer(model, status_of(result.encoding), result.payload.to_bytes())
+
+    def _ask(self, key: str, selector: str | zenoh.Selector, payload: bytes | None) -> zenoh.Sample | zenoh.ReplyError:
+        """The first answer to a query of `selector` (on `key`), with `payload` as JSON if any; retried while no
+        planner answers (NoPlannerError after the last try), PlannerTimeoutError on zenoh's query timeout."""
         for attempt in range(self.retry.retries + 1):
             replies = self.session.get(
-                key,
+                selector,
                 payload=payload,
-                encoding=JSON,
+                encoding=JSON if payload is not None else None,
                 target=zenoh.QueryTarget.BEST_MATCHING,
                 consolidation=zenoh.ConsolidationMode.NONE,
                 timeout=self.timeout_s,
@@ -108,10 +127,9 @@ class ZenohClient:
             reply = next(replies, None)
             if reply is not None:
                 result = reply.result
-                status = status_of(result.encoding)
-                if isinstance(result, zenoh.ReplyError) and status is None:  # zenoh's own: its query timeout
+                if isinstance(result, zenoh.ReplyError) and status_of(result.encoding) is None:  # zenoh's timeout
                     raise PlannerTimeoutError(f"no answer on {key} within {self.timeout_s:g} s ({result.payload})")
-                return answer(model, status, result.payload.to_bytes())
+                return result
             if attempt < self.retry.retries:
                 delay = self.retry.delay(attempt)
                 logger.warning("no planner answered on %s; retrying in %.2f s", key, delay)

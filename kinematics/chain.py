@@ -14,8 +14,8 @@ from kinematics.se3 import check_configurations
 class SerialArm:
     """The chain of a URDF from link `root` to link `tip`: joint names, limits, and forward kinematics.
 
-    Joint limits and velocity limits are read from the URDF text in float64 (pytorch-kinematics rounds the
-    numbers it parses to float32). Continuous joints have limits (-inf, inf); `continuous` marks them.
+    Joint limits are read from the URDF text in float64 (pytorch-kinematics rounds the numbers it parses to
+    float32). Continuous joints have limits (-inf, inf); `continuous` marks them.
     """
 
     def __init__(self, urdf: str, tip: str, root: str):
@@ -38,9 +38,6 @@ class SerialArm:
         self.joint_limits = torch.tensor(
             [[-math.inf, math.inf] if j.type == "continuous" else [j.limit.lower, j.limit.upper] for j in moving],
             dtype=torch.float64,
-        )
-        self.velocity_limits = torch.tensor(
-            [j.limit.velocity if j.limit is not None else math.inf for j in moving], dtype=torch.float64
         )
         self.sampling_limits = self.joint_limits.clone()
         self.sampling_limits[self.continuous] = torch.tensor([-math.pi, math.pi], dtype=torch.float64)

@@ -10,12 +10,12 @@ The left arm is the mirror image of the right through the x-z plane.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
+from kinematics.solution import IKSolution
 from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, swivel_angle, within_reach
 from kinematics.urdf import JointSpec, emit_urdf
 
@@ -60,17 +60,6 @@ RIGHT_AXES = ((0, -1, 0), (-1, 0, 0), (0, 0, 1), (0, -1, 0), (0, 0, 1), (1, 0, 0
 SIGNS = {"right": (-1, -1, 1, 1, 1, 1, 1), "left": (-1, 1, -1, 1, -1, -1, 1)}
 
 
-@dataclass
-class HumanIKSolution:
-    """IK solutions of targets [B]: q [B, N, 7] (radians), valid [B, N]; for each, its swivel angle [B, N] and
-    the spacing of the swivel samples on its branch [B, N]."""
-
-    q: torch.Tensor
-    valid: torch.Tensor
-    swivel: torch.Tensor
-    swivel_step: torch.Tensor
-
-
 class HumanArm(SerialArm):
     """A person's arm of a given stature (metres) and side, with the palm frame as the tool.
 
@@ -86,8 +75,8 @@ class HumanArm(SerialArm):
         rest: torch.Tensor | None = None,
         weights: torch.Tensor | None = None,
     ):
-        if not (isinstance(stature, int | float) and math.isfinite(stature) and 0.5 <= stature <= 2.5):
-            raise ValueError(f"stature: expected metres in [0.5, 2.5], got {stature!r}")
+        if not (isinstance(stature, int | float) and math.isfinite(stature) and stature > 0):
+            raise ValueError(f"stature: expected finite metres > 0, got {stature!r}")
         if side not in SIGNS:
             raise ValueError(f"side: expected 'right' or 'left', got {side!r}")
         self.stature = float(stature)
@@ -159,8 +148,9 @@ class HumanArm(SerialArm):
         if (self.weights < 0).any():
             raise ValueError("weights: cost weights must be non-negative")
 
-    def inverse(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> HumanIKSolution:
-        """Closed-form IK of palm poses [..., 4, 4] in the shoulder frame: q [..., N, 7], valid [..., N].
+    def inverse(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> IKSolution:
+        """Closed-form IK of palm poses [..., 4, 4] in the shoulder frame: q [..., N, 7], valid [..., N], and each
+        solution's swivel angle and swivel sample spacing [..., N].
 
         N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
         is within the joint limits and reaches its target; an unreachable target has no valid solution.
@@ -180,8 +170,9 @@ class HumanArm(SerialArm):
         for index in reachable.split(IK_CHUNK):
             chunk = base_T_hand[index]
             part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+            assert part.swivel is not None and part.swivel_step is not None  # the closed form gives both
             q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
-        return HumanIKSolution(
+        return IKSolution(
             q=q.reshape(*batch, N, 7),
             valid=valid.reshape(*batch, N),
             swivel=swivel.reshape(*batch, N),

@@ -9,13 +9,13 @@ limits dropped, and near-duplicate solutions of one target merged.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import pytorch_kinematics as pk
 import torch
 
 from kinematics.se3 import check_transforms, pose_error
+from kinematics.solution import IKSolution
 
 if TYPE_CHECKING:
     from kinematics.chain import SerialArm
@@ -26,14 +26,6 @@ DUPLICATE_TOLERANCE = 1e-3  # radians, largest joint difference of two solutions
 CHUNK = 2048  # targets per solver call: memory stays bounded (the library holds targets x retries x dof x 6)
 
 
-@dataclass
-class NumericIKSolution:
-    """IK solutions of targets [...]: q [..., N, dof] and valid [..., N] (N = retries)."""
-
-    q: torch.Tensor
-    valid: torch.Tensor
-
-
 def solve_numeric(
     arm: SerialArm,
     root_T_tip: torch.Tensor,
@@ -41,8 +33,9 @@ def solve_numeric(
     retries: int = 10,
     max_iterations: int = 50,
     early_stop: bool = True,
-) -> NumericIKSolution:
-    """Solve tip poses [..., 4, 4] in the arm's root frame from `retries` seeded random starts.
+) -> IKSolution:
+    """Solve tip poses [..., 4, 4] in the arm's root frame from `retries` seeded random starts: q [..., N, dof],
+    valid [..., N] (N = retries; no swivel angles).
 
     `early_stop` stops iterating once every target has a converged start or stopped improving (fast); without it
     every start runs all `max_iterations`, which gives more distinct solutions and makes each target's result
@@ -60,7 +53,7 @@ def solve_numeric(
     parts = [_solve_chunk(arm, chunk, starts, max_iterations, early_stop) for chunk in targets.split(CHUNK)]
     q = torch.cat([part[0] for part in parts])
     valid = torch.cat([part[1] for part in parts])
-    return NumericIKSolution(q=q.reshape(*batch, retries, arm.dof), valid=valid.reshape(*batch, retries))
+    return IKSolution(q=q.reshape(*batch, retries, arm.dof), valid=valid.reshape(*batch, retries))
 
 
 def _solve_chunk(

@@ -7,7 +7,8 @@ import math
 import torch
 
 from kinematics.chain import SerialArm
-from kinematics.numeric_ik import NumericIKSolution, solve_numeric
+from kinematics.numeric_ik import solve_numeric
+from kinematics.solution import IKSolution
 from kinematics.urdf import JointSpec, emit_urdf
 
 TORSO_LIFT_XYZ = (-0.05, 0.0, 0.739675)
@@ -55,6 +56,6 @@ class PR2Arm(SerialArm):
 
     def inverse(
         self, base_T_tool: torch.Tensor, seed: int = 0, retries: int = 10, early_stop: bool = True
-    ) -> NumericIKSolution:
+    ) -> IKSolution:
         """Numeric IK of tool poses [..., 4, 4] in `base_link`: q [..., N, 7], valid [..., N] (N = retries)."""
         return solve_numeric(self, base_T_tool, seed=seed, retries=retries, early_stop=early_stop)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import torch
 
 from kinematics.se3 import rot_x, rot_y, rot_z, skew
+from kinematics.solution import IKSolution
 
 TWO_PI = 2.0 * math.pi
 
@@ -271,21 +272,11 @@ def within_reach(base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Ten
     return reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
 
 
-@dataclass
-class SwivelSolutions:
-    """Solutions of a batch of targets [B]: q [B, N, 7], valid [B, N], and for each, its swivel angle and the
-    spacing of the swivel samples on its branch (so that every feasible swivel angle is within one step)."""
-
-    q: torch.Tensor
-    valid: torch.Tensor
-    swivel: torch.Tensor
-    swivel_step: torch.Tensor
-
-
 def solve(
     base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
-) -> SwivelSolutions:
-    """All solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame."""
+) -> IKSolution:
+    """All solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame: q [B, N, 7],
+    valid [B, N], and each solution's swivel angle and the spacing of the swivel samples on its branch."""
     dtype = base_R_wrist.dtype
     B, S = base_R_wrist.shape[0], swivel_samples
     shoulder_limits = geometry.euler_limits(SHOULDER).to(dtype)
@@ -367,7 +358,7 @@ def solve(
     q = torch.stack((*shoulder_q, elbow_q, *wrist_q), -1)
     valid = shoulder_in & wrist_in & feasible.gather(-1, segment) & (total > 0)
     N = psi.shape[1] * S
-    return SwivelSolutions(
+    return IKSolution(
         q=q.reshape(B, N, 7),
         valid=valid.reshape(B, N),
         swivel=psi.reshape(B, N),

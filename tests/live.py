@@ -8,8 +8,8 @@ import time
 
 import uvicorn
 
-from service.http import create_app
-from service.settings import Settings
+from service.http.app import create_app
+from service.runtime.settings import Settings
 
 # Small searches (a few tenths of a second each) for the tests; a default plan takes about a second.
 TINY_PLAN = {

@@ -14,18 +14,20 @@ import subprocess
 import sys
 import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import zenoh
 
-from clients.executor import JOINT_NAMES, Keys
+from clients.executor import Keys, arm_model
 from clients.messages import JointState
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
-from service.schema import EvaluateRequest, PlanRequest, PlanResponse
-from service.zenoh_wire import PLAN_KEY, session_config, status_of
-from tests.zenoh_live import HANDOVER, endpoint, free_port
+from service.wire import EvaluateRequest, PlanRequest, PlanResponse
+from service.wire.zenoh import PLAN_KEY, PR2_URDF_KEY, session_config, status_of
+from tests.zenoh_live import endpoint, free_port
 
 QUICK_RETRY = Retry(retries=100, backoff_s=0.05, max_backoff_s=0.5)
+HANDOVER_ROBOT = Path(sys.executable).with_name("handover-robot")
 
 
 class Retries(logging.Handler):
@@ -122,10 +124,32 @@ def share_keys(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
         }
 
 
+def urdf(endpoints: list[str], torsos: list[float], selectors: list[str]) -> dict[str, Any]:
+    """The PR2's URDF from `ZenohClient.pr2_urdf` at each torso lift (its text, or the error's status and body),
+    and the raw answers to queries of `handover/v1/models/pr2.urdf` with each selector's parameters as given."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        texts: list[dict[str, Any]] = []
+        for torso in torsos:
+            try:
+                texts.append({"ok": client.pr2_urdf(torso)})
+            except ServiceError as error:
+                texts.append(
+                    {"status": error.status_code, "body": None if error.body is None else error.body.model_dump()}
+                )
+        raw = []
+        for parameters in selectors:
+            replies = client.session.get(f"{PR2_URDF_KEY}?{parameters}" if parameters else PR2_URDF_KEY, timeout=60)
+            results = [r.result for r in replies]
+            raw.append([{"encoding": str(r.encoding), "payload": r.payload.to_string()} for r in results])
+        return {"default": client.pr2_urdf(), "texts": texts, "raw": raw}
+
+
 def controllers(endpoints: list[str], current: list[float], cli_args: list[str]) -> dict[str, Any]:
     """A stand-in for the PR2: a peer listening on its own endpoint that publishes the arm's joint state (at
-    `current`) and records the commands that `handover robot plan CLI_ARGS`, connected to it and the planners,
-    sends; with the command's exit code and error output."""
+    `current`, for the joints of the planner's PR2 URDF) and records the commands that `handover-robot plan
+    CLI_ARGS`, connected to it and the planners, sends; with the command's exit code and error output."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        joint_names = list(arm_model(client.pr2_urdf()).joint_names)
     here = endpoint(free_port())
     session = zenoh.open(session_config("peer", [here], []))
     received: dict[str, list[Any]] = {}
@@ -135,7 +159,7 @@ def controllers(endpoints: list[str], current: list[float], cli_args: list[str])
         received.setdefault(str(sample.key_expr), []).append(json.loads(sample.payload.to_bytes()))
 
     subscribers = [session.declare_subscriber(key, record) for key in (keys.arm, keys.gripper)]
-    state = JointState(name=["torso_lift_joint", *JOINT_NAMES], position=[0.2, *current]).model_dump_json()
+    state = JointState(name=["torso_lift_joint", *joint_names], position=[0.2, *current]).model_dump_json()
     stop = threading.Event()
 
     def publish_state() -> None:
@@ -145,7 +169,7 @@ def controllers(endpoints: list[str], current: list[float], cli_args: list[str])
     publisher = threading.Thread(target=publish_state)
     publisher.start()
     connect = [arg for e in [*endpoints, here] for arg in ("--connect", e)]
-    command = [HANDOVER, "robot", "plan", *cli_args, *connect]
+    command = [str(HANDOVER_ROBOT), "plan", *cli_args, *connect]
     try:
         result = subprocess.run(command, capture_output=True, text=True, timeout=60)
     finally:
@@ -154,7 +178,7 @@ def controllers(endpoints: list[str], current: list[float], cli_args: list[str])
         for subscriber in subscribers:
             subscriber.undeclare()
         session.close()
-    return {"returncode": result.returncode, "stderr": result.stderr, "received": received}
+    return {"returncode": result.returncode, "stderr": result.stderr, "received": received, "joint_names": joint_names}
 
 
 def across_restart(endpoints: list[str], plan: dict[str, Any], slow_plan: dict[str, Any]) -> dict[str, Any]:
@@ -175,7 +199,8 @@ def across_restart(endpoints: list[str], plan: dict[str, Any], slow_plan: dict[s
 
 
 SCENARIOS: dict[str, Callable[..., Any]] = {
-    f.__name__: f for f in (round_trip, raw_queries, pubsub, timeout, nobody, share_keys, controllers, across_restart)
+    f.__name__: f
+    for f in (round_trip, raw_queries, pubsub, timeout, nobody, share_keys, urdf, controllers, across_restart)
 }
 
 if __name__ == "__main__":

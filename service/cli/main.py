@@ -41,14 +41,13 @@ def urdf(
     """Print the URDF of the human arm or the PR2 arm."""
     from pydantic import ValidationError
 
-    from kinematics import HumanArm, PR2Arm
+    from service.runtime.models import human_urdf, pr2_urdf
 
     try:
         if model is Model.human:
-            person = PersonSpec.model_validate(set_fields(stature=stature, side=side))
-            text = HumanArm(stature=person.stature, side=person.side).urdf
+            text = human_urdf(PersonSpec.model_validate(set_fields(stature=stature, side=side)))
         else:
-            text = PR2Arm(torso=RobotSpec.model_validate(set_fields(torso=torso)).torso).urdf
+            text = pr2_urdf(RobotSpec.model_validate(set_fields(torso=torso)))
     except ValidationError as error:
         raise typer.BadParameter("; ".join(f"{e['loc'][0]}: {e['msg']}" for e in error.errors())) from error
     typer.echo(text, nl=False)

@@ -1,4 +1,4 @@
-"""The person's choice model and the three metrics of a candidate, in the factorised form of DESIGN.md.
+"""The person's choice model and the three metrics of a candidate, computed in factorised form.
 
 Per (handover pose p, human grasp k) the IK solutions s reduce to `count`, `Z = sum_s exp(-lam (C - m_p))`,
 `E = sum_s exp(-lam (C - m_p)) C` and `S = sum_s C`, with a shift m_p (the least cost at pose p) that cancels

@@ -16,9 +16,9 @@ from typing import Annotated, Any
 import uvicorn
 from fastapi import FastAPI, Query, Request, Response
 
-from kinematics import HumanArm, PR2Arm
 from service.http.errors import ApiError, error_response, install_error_handlers
 from service.http.metrics import HttpMetrics
+from service.runtime import models
 from service.runtime.catalog import builtin_names, builtin_object, object_summaries
 from service.runtime.replies import INTERNAL
 from service.runtime.service import PlanningService
@@ -128,14 +128,14 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         side: Annotated[Side, query(PersonSpec, "side")] = PERSON.side,
     ) -> Response:
         """The URDF of the person's arm model."""
-        return Response(HumanArm(stature=stature, side=side).urdf, media_type="application/xml")
+        return Response(models.human_urdf(PersonSpec(stature=stature, side=side)), media_type="application/xml")
 
     @app.get("/v1/models/pr2.urdf", response_class=Response, responses={**XML, **errors(422)})
     def pr2_urdf(
         torso: Annotated[float, query(RobotSpec, "torso")] = ROBOT.torso,
     ) -> Response:
         """The URDF of the PR2's right arm at a torso lift."""
-        return Response(PR2Arm(torso=torso).urdf, media_type="application/xml")
+        return Response(models.pr2_urdf(RobotSpec(torso=torso)), media_type="application/xml")
 
     @app.get("/healthz")
     async def healthz() -> HealthStatus:

@@ -3,7 +3,7 @@
 Shared by the service's bridge and the robot-side client; imports zenoh and nothing of the planner (no torch).
 Payloads are the JSON of `service.wire`, exactly as over HTTP. Every answer (query reply, error reply,
 publication) has the encoding `application/json;status=<HTTP-like status>`: 200 with the response model, any
-other with an `ErrorBody`.
+other with an `ErrorBody`; only a URDF (`PR2_URDF_KEY`) is answered as `URDF_ENCODING`, its errors as any other.
 """
 
 from __future__ import annotations
@@ -21,6 +21,10 @@ EVALUATE_KEY = f"{PREFIX}/evaluate"
 REQUESTS = f"{PREFIX}/requests"
 PLANS = f"{PREFIX}/plans"
 ALIVE = f"{PREFIX}/alive"
+# The URDF of the PR2's right arm the planner plans with (selector parameter `torso`, metres), as HTTP's
+# GET /v1/models/pr2.urdf: the robot side's arm model when it has no URDF file of its own.
+PR2_URDF_KEY = f"{PREFIX}/models/pr2.urdf"
+URDF_ENCODING = "application/xml"
 REQUESTS_SUBSCRIPTION = f"{REQUESTS}/*/*"
 CHUNK = re.compile(r"^[A-Za-z0-9_.\-]+$")
 STATUS = re.compile(r"^application/json;status=(\d{3})$")

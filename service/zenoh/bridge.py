@@ -1,5 +1,6 @@
-"""The zenoh adapter: queryables for plans and evaluations, a subscriber for published plan requests, and a
-liveliness token, over the runtime's planning service (the same admission, time budget and compute pool as HTTP).
+"""The zenoh adapter: queryables for plans, evaluations and the PR2's URDF, a subscriber for published plan
+requests, and a liveliness token, over the runtime's planning service (the same admission, time budget and compute
+pool as HTTP).
 
 One session per process, opened in the app's lifespan (so after any fork of a process manager). zenoh runs
 callbacks on its own threads: they only hand the query or sample to the event loop, where it is parsed, admitted
@@ -20,23 +21,27 @@ from typing import Any, Protocol
 import anyio
 import zenoh
 from prometheus_client import Counter
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
-from service.runtime.replies import INTERNAL, error_reply, one, parse_body
+from service.runtime.errors import InvalidRequestError
+from service.runtime.models import pr2_urdf
+from service.runtime.replies import INTERNAL, error_reply, one, parse_body, validation_details
 from service.runtime.service import PlanningService
-from service.wire import EvaluateRequest, PlanRequest
+from service.wire import EvaluateRequest, PlanRequest, RobotSpec
 from service.wire.zenoh import (
     EVALUATE_KEY,
     PLAN_KEY,
     PLANS,
+    PR2_URDF_KEY,
     REQUESTS,
     REQUESTS_SUBSCRIPTION,
+    URDF_ENCODING,
     alive_key,
     encoding,
     session_config,
 )
 
-Compute = Callable[[bytes, float], Awaitable[BaseModel]]
+Compute = Callable[[bytes, float], Awaitable[BaseModel | str]]
 Job = Callable[[], Coroutine[Any, Any, None]]
 SHUTTING_DOWN = one(503, "shutting_down", "the planner is shutting down; ask another one or try again")
 logger = logging.getLogger("service.zenoh")
@@ -55,7 +60,7 @@ class ZenohBridge:
         self.planning = planning
         self.answers = Counter(
             "handover_zenoh_answers",
-            "Answers given over zenoh, by key (plan, evaluate, requests) and status.",
+            "Answers given over zenoh, by key (plan, evaluate, requests, pr2.urdf) and status.",
             ["key", "status"],
             registry=planning.telemetry.registry,
         )
@@ -73,6 +78,7 @@ class ZenohBridge:
         self.entities = [
             declare(PLAN_KEY, partial(self._on_query, PLAN_KEY, self.plan), complete=True),
             declare(EVALUATE_KEY, partial(self._on_query, EVALUATE_KEY, self.evaluate), complete=True),
+            declare(PR2_URDF_KEY, self._on_urdf_query, complete=True),
             self.session.declare_subscriber(REQUESTS_SUBSCRIPTION, self._on_request),
             self.session.liveliness().declare_token(alive_key(self.instance)),
         ]
@@ -95,6 +101,11 @@ class ZenohBridge:
         arrival = time.perf_counter()
         payload = query.payload.to_bytes() if query.payload is not None else b""
         self._hand_over(partial(self._answer_query, query, key, compute, payload, arrival), query)
+
+    def _on_urdf_query(self, query: zenoh.Query) -> None:
+        arrival = time.perf_counter()
+        torso = query.parameters.get("torso")
+        self._hand_over(partial(self._answer_urdf, query, partial(self.pr2_urdf, torso), arrival), query)
 
     def _on_request(self, sample: zenoh.Sample) -> None:
         if sample.kind != zenoh.SampleKind.PUT:
@@ -135,14 +146,23 @@ class ZenohBridge:
             else:
                 query.reply_err(text, encoding=encoding(status))
 
+    async def _answer_urdf(self, query: zenoh.Query, compute: Compute, at: float) -> None:
+        with query:
+            status, text = await self._answer(PR2_URDF_KEY, compute, b"", at)
+            if status == 200:
+                query.reply(PR2_URDF_KEY, text, encoding=URDF_ENCODING)
+            else:
+                query.reply_err(text, encoding=encoding(status))
+
     async def _answer_request(self, answer_key: str, payload: bytes, at: float) -> None:
         status, text = await self._answer(REQUESTS, self.plan, payload, at)
         self.session.put(answer_key, text, encoding=encoding(status))
 
     async def _answer(self, key: str, compute: Compute, payload: bytes, arrival: float) -> tuple[int, str]:
-        """(status, JSON): the response, or the error body the HTTP adapter gives for the same request."""
+        """(status, text): the response (JSON, or a URDF), or the error body HTTP gives for the same request."""
         try:
-            status, text = 200, (await compute(payload, arrival)).model_dump_json()
+            result = await compute(payload, arrival)
+            status, text = 200, result if isinstance(result, str) else result.model_dump_json()
         except Exception as error:
             reply = error_reply(error, self.planning.settings)
             if reply is None:
@@ -157,3 +177,13 @@ class ZenohBridge:
 
     async def evaluate(self, payload: bytes, arrival: float) -> BaseModel:
         return await self.planning.evaluate(parse_body(EvaluateRequest, payload), arrival)
+
+    async def pr2_urdf(self, torso: str | None, payload: bytes, arrival: float) -> str:
+        """The URDF of the planner's PR2 arm (`kinematics.PR2Arm`) at the query's `torso` (the wire's default if
+        none; validated as HTTP's query parameter), built off the event loop."""
+        try:
+            spec = RobotSpec() if torso is None else RobotSpec.model_validate({"torso": torso})
+        except ValidationError as error:
+            errors = [{**e, "loc": ("query", *e["loc"])} for e in error.errors()]
+            raise InvalidRequestError(validation_details(errors, None)) from error
+        return await anyio.to_thread.run_sync(pr2_urdf, spec)

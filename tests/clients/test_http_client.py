@@ -14,7 +14,7 @@ import httpx
 import pytest
 
 from clients.http import AsyncHandoverClient, HandoverClient, Retry, ServiceError
-from service.schema import EvaluateRequest, ObjectSpec, PlanRequest, PlanResponse
+from service.wire import EvaluateRequest, ObjectSpec, PlanRequest, PlanResponse
 from tests.live import TINY_PLAN, LiveServer, loopback_socket
 
 TINY = PlanRequest.model_validate(TINY_PLAN)
@@ -60,7 +60,8 @@ def without_timings(response: PlanResponse) -> dict[str, object]:
 
 
 def test_the_client_imports_without_torch():
-    code = "import sys; import clients.http; import service.schema; assert 'torch' not in sys.modules, 'torch'"
+    modules = "clients.http, clients.executor, clients.urdf, service.wire"
+    code = f"import sys; import {modules}; assert 'torch' not in sys.modules, 'torch'"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
 

@@ -4,6 +4,7 @@ loopback zenoh (explicit tcp/127.0.0.1 endpoints on free ports, multicast scouti
 from __future__ import annotations
 
 import json
+import re
 import selectors
 import subprocess
 import sys
@@ -13,11 +14,15 @@ from typing import Any
 
 import httpx
 import pytest
+from pydantic import TypeAdapter
 
-from clients.executor import JOINT_NAMES, OPEN
+from clients.executor import OPEN, Publication
 from clients.messages import JointTrajectory
-from service.schema import PlanResponse
+from kinematics import PR2Arm
+from service.wire import PlanResponse
+from service.wire.zenoh import URDF_ENCODING, encoding
 from tests.zenoh_live import TINY_PLAN, Planner, robot, robot_process
+from tests.zenoh_robot import HANDOVER_ROBOT
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +60,7 @@ def read_line(process: subprocess.Popen[str], timeout_s: float) -> str:
 
 
 def test_the_robot_side_imports_without_torch():
-    modules = "clients.zenoh, clients.executor, clients.messages, clients.cli, service.schema, service.zenoh_wire"
+    modules = "clients.zenoh, clients.executor, clients.urdf, clients.messages, clients.cli, service.wire.zenoh"
     code = f"import sys; import {modules}; assert 'torch' not in sys.modules, 'torch'"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
@@ -113,19 +118,74 @@ def test_planners_share_the_keys_and_a_query_reaches_one(planners):
     assert result["plans"] == 1
 
 
+def test_the_planner_answers_the_pr2_urdf_as_over_http_and_refuses_bad_parameters(planner):
+    result = robot(
+        "urdf", [planner.endpoint], [0.0, 0.33, 0.5], ["", "torso=0.1", "torso=abc", "torso=nan", "torso=-1"]
+    )
+    over_http = {
+        t: httpx.get(f"{planner.url}/v1/models/pr2.urdf", params={"torso": t}, timeout=30) for t in (0.0, 0.33)
+    }
+    assert result["default"] == PR2Arm().urdf == httpx.get(f"{planner.url}/v1/models/pr2.urdf", timeout=30).text
+    assert [r.get("ok") for r in result["texts"][:2]] == [over_http[0.0].text, over_http[0.33].text]
+    assert result["texts"][1]["ok"] == PR2Arm(torso=0.33).urdf
+    too_high = result["texts"][2]
+    assert too_high["status"] == 422 and too_high["body"]["detail"][0]["loc"] == ["query", "torso"]
+    (default,), (low,) = result["raw"][:2]
+    assert default == {"encoding": URDF_ENCODING, "payload": PR2Arm().urdf}
+    assert low == {"encoding": URDF_ENCODING, "payload": PR2Arm(torso=0.1).urdf}
+    for (answer,), value in zip(result["raw"][2:], ["abc", "nan", "-1"], strict=True):
+        http = httpx.get(f"{planner.url}/v1/models/pr2.urdf", params={"torso": value}, timeout=30)
+        assert answer["encoding"] == encoding(422) and http.status_code == 422, value
+        assert json.loads(answer["payload"]) == http.json(), value  # the HTTP error body, loc ["query", "torso"]
+
+
 TINY_CLI = ["--object", "mug", "-g", "shelf_right_upright", "--resolution", "0.05", "1.0", "--region", "1", "1", "2"]
 TINY_CLI += ["--orientations", "4", "--top-k", "1", "--velocity-scale", "1.0"]
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
 
 
 def test_the_robot_command_executes_the_plan_on_the_controller_keys(planner):
+    """Without --urdf, the arm model is the planner's URDF, fetched over zenoh."""
     result = robot("controllers", [planner.endpoint], REST, TINY_CLI)
     assert result["returncode"] == 0, result["stderr"]
     assert "plan 1 (" in result["stderr"] and "then the gripper opens" in result["stderr"]
     (arm,) = result["received"]["pr2/r_arm_controller/command"]
     trajectory = JointTrajectory.model_validate(arm)
-    assert trajectory.joint_names == list(JOINT_NAMES) and trajectory.points[0].positions == REST
+    assert trajectory.joint_names == result["joint_names"] == PR2Arm().joint_names
+    assert trajectory.points[0].positions == REST
     assert result["received"]["pr2/r_gripper_controller/command"] == [OPEN.model_dump()]
+
+
+def robot_command(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(HANDOVER_ROBOT), *args], capture_output=True, text=True, timeout=90)
+
+
+def test_a_dry_run_with_a_urdf_file_prints_the_commands_for_its_arm_model(planner, tmp_path):
+    urdf = tmp_path / "pr2.urdf"
+    slow = 0.25  # rad/s for every joint: the trajectory must keep to the file's velocity limits, not the planner's
+    urdf.write_text(re.sub(r'velocity="[^"]*"', f'velocity="{slow}"', PR2Arm().urdf))
+    current = [str(q) for q in REST]
+    result = robot_command(
+        "plan", *TINY_CLI, "--urdf", str(urdf), "--dry-run", "--current", *current, "--connect", planner.endpoint
+    )
+    assert result.returncode == 0, result.stderr
+    arm, gripper = TypeAdapter(list[Publication]).validate_json(result.stdout)
+    assert (arm.key, gripper.key) == ("pr2/r_arm_controller/command", "pr2/r_gripper_controller/command")
+    assert isinstance(arm.message, JointTrajectory) and gripper.message == OPEN
+    assert arm.message.joint_names == PR2Arm().joint_names and arm.message.points[0].positions == REST
+    velocities = [abs(v) for point in arm.message.points for v in point.velocities]
+    assert max(velocities) <= slow + 1e-9  # --velocity-scale 1.0 in TINY_CLI
+
+
+def test_a_urdf_file_without_the_arm_is_refused_before_connecting(tmp_path):
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text('<robot name="other"><link name="torso_lift_link"/></robot>')
+    nowhere = Planner().endpoint  # nobody listens: the file is read first
+    result = robot_command("plan", *TINY_CLI, "--urdf", str(urdf), "--dry-run", "--connect", nowhere)
+    assert result.returncode == 2 and "no link 'r_gripper_tool_frame'" in result.stderr, result.stderr
+    urdf.write_text("<robot><link></robot")
+    result = robot_command("plan", *TINY_CLI, "--urdf", str(urdf), "--dry-run", "--connect", nowhere)
+    assert result.returncode == 2 and "malformed XML" in result.stderr, result.stderr
 
 
 def wait_until_computing(planner: Planner, timeout_s: float = 30.0) -> None:

@@ -1,23 +1,26 @@
-"""The README's zenoh section: its settings are documented, and its commands and Python example work as written
-against a planner (on free ports instead of the defaults; zenoh is opened only in child processes). The example
-run on a robot, which needs its joint states, is run as `test_the_robot_command_executes_the_plan_on_the_...`."""
+"""docs/zenoh.md, docs/robot.md and the README's zenoh example: the serve command is the tests' planner, and the
+robot-side commands and Python example work as written against a planner (on free ports instead of the defaults;
+zenoh is opened only in child processes). The command run on a robot, which needs its joint states, is run as
+`tests/clients/test_zenoh.py::test_the_robot_command_executes_the_plan_on_the_controller_keys`."""
+
+from __future__ import annotations
 
 import json
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from service.zenoh_settings import ENV
-from service.zenoh_wire import DEFAULT_ENDPOINT
+from service.wire.zenoh import DEFAULT_ENDPOINT
+from tests.docs.pages import DOCS, README, block_after, blocks, commands
 from tests.zenoh_live import ROOT, Planner
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-SECTION = README.read_text().split("\n## zenoh interface\n", 1)[1].split("\n## ", 1)[0]
-BASH = re.findall(r"```bash\n(.*?)```", SECTION, flags=re.S)
-PYTHON = re.findall(r"```python\n(.*?)```", SECTION, flags=re.S)
+ZENOH = (DOCS / "zenoh.md").read_text()
+ROBOT = (DOCS / "robot.md").read_text()
+README_ZENOH = commands(block_after(README.read_text(), "**zenoh**", "bash"))
+REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
+KEYS = ["pr2/r_arm_controller/command", "pr2/r_gripper_controller/command"]
 
 
 @pytest.fixture(scope="module")
@@ -37,26 +40,23 @@ def run(command: str, planner: Planner) -> str:
     return result.stdout
 
 
-def test_every_zenoh_setting_is_documented():
-    for name in ENV.values():
-        assert f"`{name}`" in SECTION, name
-
-
-def test_the_serve_command_is_the_tests_planner():
-    planner = Planner(7447, 8000)
-    assert BASH[0].strip() == " ".join([".venv/bin/handover", *planner.arguments()])
+def test_the_serve_commands_are_the_tests_planner():
+    serve = " ".join([".venv/bin/handover", *Planner(7447, 8000).arguments()])
+    assert commands(blocks(ZENOH, "bash")[0]) == [serve]
+    assert README_ZENOH[0] == serve
 
 
 def test_the_robot_commands_run(planner):
-    planners, dry_run = BASH[1].strip().splitlines()
+    planners, dry_run = commands(blocks(ROBOT, "bash")[0])
     assert re.fullmatch(r"[0-9a-f]{32}\n", run(planners, planner))
-    publications = json.loads(run(dry_run, planner))
-    assert [p["key"] for p in publications] == ["pr2/r_arm_controller/command", "pr2/r_gripper_controller/command"]
-    assert publications[0]["message"]["points"][0]["positions"] == [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
+    for command in (dry_run, README_ZENOH[1]):
+        publications = json.loads(run(command, planner))
+        assert [p["key"] for p in publications] == KEYS
+        assert publications[0]["message"]["points"][0]["positions"] == REST
 
 
 def test_the_python_example_runs(planner):
-    (block,) = PYTHON
+    (block,) = blocks(ROBOT, "python")
     assert DEFAULT_ENDPOINT in block
     code = block.replace(DEFAULT_ENDPOINT, planner.endpoint)
     result = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)

@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from kinematics import PoseError, PR2Arm, SerialArm, solve_numeric
+from kinematics import IKSolution, PoseError, PR2Arm, SerialArm, solve_numeric
 from kinematics.se3 import make_transform, pose_error
 from kinematics.urdf import JointSpec, emit_urdf
 from tests.conftest import random_configurations
@@ -74,6 +74,10 @@ def test_the_numeric_solver_agrees_with_the_closed_form_on_the_human_arm(right_a
     targets = right_arm.forward(q0)
     numeric = solve_numeric(right_arm, targets, seed=0)
     closed = right_arm.inverse(targets)
+    # One result type: the closed form adds the swivel angles and their spacing, numeric IK has none.
+    assert isinstance(numeric, IKSolution) and isinstance(closed, IKSolution)
+    assert numeric.swivel is None and numeric.swivel_step is None
+    assert closed.swivel is not None and closed.swivel_step is not None and closed.swivel.shape == closed.valid.shape
     # Every target the numeric solver solves, the closed form solves too.
     assert (closed.valid.any(-1) | ~numeric.valid.any(-1)).all()
     assert_verified(right_arm, targets, numeric)
