@@ -18,7 +18,7 @@ import httpx
 from pydantic import BaseModel, TypeAdapter
 
 from clients.errors import ServiceError
-from clients.retry import Retry
+from clients.retry import RETRIED_STATUSES, Retry, retry_after
 from service.wire import (
     EvaluateRequest,
     EvaluateResponse,
@@ -131,15 +131,19 @@ class HandoverClient:
         self.http = httpx.Client(base_url=base_url, timeout=_timeout(timeout_s), transport=transport)
 
     def send(self, call: Call[T]) -> T:
-        """Send a call, retrying connection failures; ServiceError for an error status."""
+        """Send a call, retrying connection failures and load shedding (503, 429: after the planner's
+        Retry-After); ServiceError for an error status."""
         for attempt in range(self.retry.retries + 1):
             try:
                 response = call.send(self.http)
-                break
             except RETRIED:
                 if attempt == self.retry.retries:
                     raise
                 time.sleep(self.retry.delay(attempt))
+                continue
+            if response.status_code not in RETRIED_STATUSES or attempt == self.retry.retries:
+                break
+            time.sleep(self.retry.delay(attempt, retry_after(response.headers.get("retry-after"))))
         return call.result(response)
 
     def plan(self, request: PlanRequest) -> PlanResponse:
@@ -202,11 +206,14 @@ class AsyncHandoverClient:
         for attempt in range(self.retry.retries + 1):
             try:
                 response = await call.asend(self.http)
-                break
             except RETRIED:
                 if attempt == self.retry.retries:
                     raise
                 await anyio.sleep(self.retry.delay(attempt))
+                continue
+            if response.status_code not in RETRIED_STATUSES or attempt == self.retry.retries:
+                break
+            await anyio.sleep(self.retry.delay(attempt, retry_after(response.headers.get("retry-after"))))
         return call.result(response)
 
     async def plan(self, request: PlanRequest) -> PlanResponse:

@@ -23,7 +23,7 @@ import zenoh
 from pydantic import BaseModel, ValidationError
 
 from clients.errors import ClientError, ServiceError
-from clients.retry import Retry
+from clients.retry import RETRIED_STATUSES, Retry
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
 from service.wire.zenoh import (
     ALIVE,
@@ -36,7 +36,9 @@ from service.wire.zenoh import (
     Mode,
     chunk,
     plan_key,
+    planner_key,
     request_key,
+    retry_after_of,
     session_config,
     status_of,
 )
@@ -88,14 +90,44 @@ class ZenohClient:
         self._lock = threading.Lock()
         self._subscribers: dict[str, zenoh.Subscriber[None]] = {}
         self._pending: dict[str, Future[PlanResponse]] = {}
+        self._alive: set[str] = set()
+        self._turn = 0
+        self._liveliness = self.session.liveliness().declare_subscriber(f"{ALIVE}/*", self._on_alive, history=True)
 
     def plan(self, request: PlanRequest) -> PlanResponse:
-        """Query `handover/v1/plan`: the ranked plans."""
-        return self.query(PLAN_KEY, request.model_dump_json().encode(), PlanResponse)
+        """The ranked plans, from the next planner in turn (see `spread`)."""
+        return self.spread("plan", PLAN_KEY, request.model_dump_json().encode(), PlanResponse)
 
     def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
-        """Query `handover/v1/evaluate`: one candidate in full detail."""
-        return self.query(EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
+        """One candidate in full detail, from the next planner in turn (see `spread`)."""
+        return self.spread("evaluate", EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
+
+    def spread(self, operation: str, shared_key: str, payload: bytes, model: type[M]) -> M:
+        """Query the planners seen alive in turn (round robin over their own keys, `planner_key`), so that several
+        planners share the load; while none is seen, or when the one in turn does not answer (it has just gone),
+        the shared key, which zenoh routes to any planner, with the client's retries."""
+        with self._lock:
+            alive = sorted(self._alive)
+            self._turn += 1
+            turn = self._turn
+        if alive:
+            own = planner_key(alive[turn % len(alive)], operation)
+            try:
+                result = self._ask(own, own, payload, retries=0)
+                if status_of(result.encoding) not in RETRIED_STATUSES:  # a busy planner: ask any other
+                    return answer(model, status_of(result.encoding), result.payload.to_bytes())
+            except NoPlannerError:
+                logger.info("planner %s did not answer; asking on %s", own, shared_key)
+        return self.query(shared_key, payload, model)
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        """On zenoh's thread: a planner's liveliness token appeared (PUT) or went (DELETE)."""
+        instance = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(instance)
+            else:
+                self._alive.discard(instance)
 
     def pr2_urdf(self, torso: float | None = None) -> str:
         """Query `handover/v1/models/pr2.urdf?torso=...`: the URDF of the PR2's right arm that the planner plans
@@ -108,14 +140,25 @@ class ZenohClient:
         raise ServiceError.from_payload(status_of(result.encoding) or 0, result.payload.to_bytes(), "zenoh")
 
     def query(self, key: str, payload: bytes, model: type[M]) -> M:
-        """Send `payload` (JSON bytes) to the planner on `key` and read its answer as `model`."""
-        result = self._ask(key, key, payload)
-        return answer(model, status_of(result.encoding), result.payload.to_bytes())
+        """Send `payload` (JSON bytes) to the planner on `key` and read its answer as `model`; a planner shedding
+        load (503, 429) is asked again after the wait its answer gives, within the client's retries."""
+        for attempt in range(self.retry.retries + 1):
+            result = self._ask(key, key, payload)
+            status = status_of(result.encoding)
+            if status not in RETRIED_STATUSES or attempt == self.retry.retries:
+                break
+            delay = self.retry.delay(attempt, retry_after_of(result.encoding))
+            logger.warning("the planner on %s is busy (%s); retrying in %.2f s", key, status, delay)
+            time.sleep(delay)
+        return answer(model, status, result.payload.to_bytes())
 
-    def _ask(self, key: str, selector: str | zenoh.Selector, payload: bytes | None) -> zenoh.Sample | zenoh.ReplyError:
+    def _ask(
+        self, key: str, selector: str | zenoh.Selector, payload: bytes | None, retries: int | None = None
+    ) -> zenoh.Sample | zenoh.ReplyError:
         """The first answer to a query of `selector` (on `key`), with `payload` as JSON if any; retried while no
         planner answers (NoPlannerError after the last try), PlannerTimeoutError on zenoh's query timeout."""
-        for attempt in range(self.retry.retries + 1):
+        retries = self.retry.retries if retries is None else retries
+        for attempt in range(retries + 1):
             replies = self.session.get(
                 selector,
                 payload=payload,
@@ -130,11 +173,11 @@ class ZenohClient:
                 if isinstance(result, zenoh.ReplyError) and status_of(result.encoding) is None:  # zenoh's timeout
                     raise PlannerTimeoutError(f"no answer on {key} within {self.timeout_s:g} s ({result.payload})")
                 return result
-            if attempt < self.retry.retries:
+            if attempt < retries:
                 delay = self.retry.delay(attempt)
                 logger.warning("no planner answered on %s; retrying in %.2f s", key, delay)
                 time.sleep(delay)
-        raise NoPlannerError(f"no planner answered on {key} in {self.retry.retries + 1} tries")
+        raise NoPlannerError(f"no planner answered on {key} in {retries + 1} tries")
 
     def submit(self, request: PlanRequest, robot_id: str, request_id: str | None = None) -> Future[PlanResponse]:
         """Publish a plan request on `handover/v1/requests/{robot_id}/{request_id}` (a random id by default) and
@@ -193,6 +236,7 @@ class ZenohClient:
         with self._lock:
             subscribers, self._subscribers = list(self._subscribers.values()), {}
             pending, self._pending = list(self._pending.values()), {}
+        self._liveliness.undeclare()
         for subscriber in subscribers:
             subscriber.undeclare()
         for future in pending:

@@ -1,5 +1,6 @@
 # The planning service beside a zenoh router: `docker compose -f docker/compose.yaml up --build`.
-# HTTP on localhost:8000 (docs at /docs); zenoh on tcp/localhost:7447 for the zenoh bridge and clients.
+# PLANNER_REPLICAS planners (default 2) join the router; zenoh clients spread their queries over them.
+# HTTP on localhost:8000, 8001, ... (one port per replica; docs at /docs); zenoh on tcp/localhost:7447.
 services:
   zenoh:
     image: eclipse/zenoh:1.0.0
@@ -12,6 +13,9 @@ services:
       dockerfile: docker/Dockerfile
     image: handover-planner:0.1.0
     restart: unless-stopped
+    deploy:
+      replicas: ${PLANNER_REPLICAS:-2}
+    stop_grace_period: 10s  # above the planner's own HANDOVER_SHUTDOWN_GRACE_S
     depends_on:
       - zenoh
     environment:
@@ -23,5 +27,6 @@ services:
       HANDOVER_ZENOH_ENABLED: "1"
       HANDOVER_ZENOH_MODE: client
       HANDOVER_ZENOH_CONNECT: tcp/zenoh:7447
+      HANDOVER_SHUTDOWN_GRACE_S: "8"
     ports:
-      - "8000:8000"
+      - "8000-8009:8000"

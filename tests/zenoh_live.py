@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import signal
 import socket
 import subprocess
 import sys
@@ -48,7 +47,14 @@ class Planner:
     """`handover serve --zenoh` in a child process, listening on loopback (zenoh on `zenoh_port`, HTTP on
     `http_port`; free ports by default), with multicast scouting off (the service's default)."""
 
-    def __init__(self, zenoh_port: int | None = None, http_port: int | None = None):
+    def __init__(
+        self,
+        zenoh_port: int | None = None,
+        http_port: int | None = None,
+        mode: str = "peer",
+        connect: list[str] | None = None,
+    ):
+        self.mode, self.connect = mode, connect or []
         self.zenoh_port = zenoh_port or free_port()
         self.http_port = http_port or free_port()
         self.endpoint = endpoint(self.zenoh_port)
@@ -57,7 +63,10 @@ class Planner:
         self.log = Path(tempfile.gettempdir()) / f"handover-planner-{self.zenoh_port}-{self.http_port}.log"
 
     def arguments(self) -> list[str]:
-        return ["serve", "--zenoh", "--zenoh-listen", self.endpoint, "--port", str(self.http_port)]
+        where = [] if self.mode == "client" else ["--zenoh-listen", self.endpoint]
+        where += [arg for c in self.connect for arg in ("--zenoh-connect", c)]
+        mode = [] if self.mode == "peer" else ["--zenoh-mode", self.mode]  # peer: the default, as the docs run it
+        return ["serve", "--zenoh", *mode, *where, "--port", str(self.http_port)]
 
     def start(self) -> Planner:
         args = self.arguments()
@@ -82,8 +91,7 @@ class Planner:
 
     def stop(self) -> bool:
         """SIGTERM; whether the planner then shut down cleanly within EXIT_TIMEOUT_S (else it is killed): its zenoh
-        session closed, its app's shutdown completed, and it exited by the signal, which uvicorn raises again
-        after a graceful shutdown."""
+        session closed, its app's shutdown completed, and it exited with status 0."""
         assert self.process is not None
         self.process.terminate()
         try:
@@ -94,7 +102,7 @@ class Planner:
             return False
         log = self.log.read_text(errors="replace")
         self.log.unlink()
-        return code == -signal.SIGTERM and CLOSED.search(log) is not None and SHUT_DOWN in log
+        return code == 0 and CLOSED.search(log) is not None and SHUT_DOWN in log
 
 
 def robot(scenario: str, *args: Any, timeout_s: float = 90.0) -> Any:

@@ -13,6 +13,7 @@ import logging
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,32 @@ def raw_queries(endpoints: list[str], payloads: list[str]) -> list[dict[str, Any
     """Each payload (text, sent as is) to `handover/v1/plan`, in turn."""
     with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
         return [outcome(lambda p=p: client.query(PLAN_KEY, p.encode(), PlanResponse)) for p in payloads]
+
+
+def oversized(endpoints: list[str], size: int, plan: dict[str, Any]) -> dict[str, Any]:
+    """A plan payload of `size` bytes (a JSON request padded with goal names), then a small plan: the answers and
+    how long the first took."""
+    head, tail = b'{"object": "mug", "goals": [', b'"b"]}'
+    payload = head + b'"a", ' * ((size - len(head) - len(tail)) // 5) + tail
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        start = time.perf_counter()
+        refused = outcome(lambda: client.query(PLAN_KEY, payload, PlanResponse))
+        seconds = time.perf_counter() - start
+        after = outcome(lambda: client.plan(PlanRequest.model_validate(plan)))
+    return {"refused": refused, "seconds": seconds, "after": "ok" in after}
+
+
+def spread(endpoints: list[str], mode: str, plan: dict[str, Any], count: int) -> dict[str, Any]:
+    """`count` plans from one client (of `mode`): whether each was answered, and the planners it saw."""
+    with ZenohClient(endpoints, mode=mode, retry=QUICK_RETRY, timeout_s=60) as client:  # type: ignore[arg-type]
+        seen = client.planners()
+        deadline = time.monotonic() + 10
+        while len(seen) < 2 and time.monotonic() < deadline:  # both planners' tokens reach the client's session
+            time.sleep(0.1)
+            seen = client.planners()
+        time.sleep(0.5)  # and the client's own liveliness subscriber
+        answered = [len(client.plan(PlanRequest.model_validate(plan)).plans) for _ in range(count)]
+    return {"planners": seen, "answered": answered}
 
 
 def pubsub(endpoints: list[str], robot_id: str, plans: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -200,7 +227,19 @@ def across_restart(endpoints: list[str], plan: dict[str, Any], slow_plan: dict[s
 
 SCENARIOS: dict[str, Callable[..., Any]] = {
     f.__name__: f
-    for f in (round_trip, raw_queries, pubsub, timeout, nobody, share_keys, urdf, controllers, across_restart)
+    for f in (
+        round_trip,
+        raw_queries,
+        oversized,
+        spread,
+        pubsub,
+        timeout,
+        nobody,
+        share_keys,
+        urdf,
+        controllers,
+        across_restart,
+    )
 }
 
 if __name__ == "__main__":

@@ -119,6 +119,9 @@ def plan(
 ) -> None:
     """Plan a handover of a built-in object in-process and print the ranked plans (human grasp grid at
     --resolution)."""
+    from service.runtime.threads import configure
+
+    configure()  # before the planner loads torch: the thread policy of a process that plans
     from service.core.errors import PlanningError
     from service.runtime.errors import RequestError
     from service.runtime.planning import run_plan

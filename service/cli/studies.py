@@ -12,6 +12,15 @@ from service.wire import PlanRequest
 
 study_app = typer.Typer(help="Reproduce the paper's studies as report folders.", no_args_is_help=True)
 
+
+@study_app.callback()
+def threads() -> None:
+    """Every study plans in this process: the thread policy of a process that plans, before torch loads."""
+    from service.runtime.threads import configure
+
+    configure()
+
+
 Out = Annotated[Path | None, typer.Option("--out", help="Report folder (default: reports/<study>).")]
 
 

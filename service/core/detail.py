@@ -6,6 +6,7 @@ recomputed from them and the cost histogram. Batched over configurations and gra
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import torch
 
@@ -61,13 +62,16 @@ class Histogram:
 @dataclass
 class Detail:
     """Every configuration of one candidate, with the model's probabilities and expectations; `most_probable`
-    and `riskiest` (largest P(q) C(q)) are rows of `handover`."""
+    and `riskiest` (largest P(q) C(q)) are rows of `handover`. The goal configurations (`goal`) are listed when
+    first asked for (an evaluation lists them; a plan does not, and they are goals x grasps x solutions)."""
 
     human: GraspSet
     world_T_object: torch.Tensor
     object_T_tool: torch.Tensor
     handover: Configurations
-    goal: Configurations
+    goals: GoalSolutions | None
+    available: torch.Tensor  # [K]: the human grasps with a configuration at the handover
+    rationality: float
     grasps: GraspOutlook
     metrics: CandidateMetrics
     histogram: Histogram
@@ -77,6 +81,11 @@ class Detail:
     @property
     def world_T_tool(self) -> torch.Tensor:
         return self.world_T_object @ self.object_T_tool
+
+    @cached_property
+    def goal(self) -> Configurations:
+        """Every goal configuration of the available grasps, with P(q | g)."""
+        return _goal_configurations(self.rationality, self.goals, self.available)
 
 
 def describe(
@@ -110,7 +119,9 @@ def describe(
         world_T_object=world_T_object,
         object_T_tool=object_T_tool,
         handover=handover,
-        goal=_goal_configurations(problem, goals, available),
+        goals=goals,
+        available=available,
+        rationality=lam,
         grasps=_outlook(hand.q[0], cost, valid, weight, stats.Z[0], stats.E[0], goals),
         metrics=metrics,
         histogram=histogram(cost[valid], problem.thresholds),
@@ -147,7 +158,7 @@ def _outlook(
     )
 
 
-def _goal_configurations(problem: Problem, goals: GoalSolutions | None, available: torch.Tensor) -> Configurations:
+def _goal_configurations(rationality: float, goals: GoalSolutions | None, available: torch.Tensor) -> Configurations:
     """Goal configurations [K, G, N] of the `available` grasps [K], with P(q | g) normalised within each grasp
     over every goal."""
     if goals is None:
@@ -157,7 +168,7 @@ def _goal_configurations(problem: Problem, goals: GoalSolutions | None, availabl
     cost = goals.solutions.cost.to(DTYPE)
     shift = torch.where(valid, cost, torch.inf).flatten(1).amin(-1)
     shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
-    weight = torch.where(valid, torch.exp(-problem.rationality * (cost - shift[:, None, None])), 0.0)
+    weight = torch.where(valid, torch.exp(-rationality * (cost - shift[:, None, None])), 0.0)
     weight = weight / weight.flatten(1).sum(-1).clamp_min(torch.finfo(DTYPE).tiny)[:, None, None]
     k, g, n = valid.nonzero(as_tuple=True)
     return Configurations(

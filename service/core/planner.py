@@ -1,7 +1,10 @@
 """The expected-cost handover planner: score every candidate (robot grasp x handover pose) at once, rank them by
 a metric, and check PR2 reachability lazily down the ranking; evaluate any one candidate in full detail.
 
-Human IK runs once per (handover pose, human grasp), never per robot grasp (see `service.core.metrics`).
+Human IK runs once per (handover pose, human grasp), never per robot grasp (see `service.core.metrics`), in
+chunks of at most `service.core.problem.IK_SOLUTIONS_PER_CHUNK` solutions. `deadline` (a `time.perf_counter()`
+value of the computing process) is checked between chunks of every phase: goal IK, scoring, the PR2's reach
+(between batches) and the detail of each plan.
 """
 
 from __future__ import annotations
@@ -15,13 +18,20 @@ from kinematics.numeric_ik import solve_numeric
 from kinematics.se3 import invert
 from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
-from service.core.errors import PlanningError, PlanningTimeoutError
+from service.core.errors import PlanningError
 from service.core.grasps import GraspSet, discretise
-from service.core.metrics import CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_solutions
-from service.core.problem import GoalSolutions, Problem, solve_goals, solve_person
+from service.core.metrics import DTYPE, CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_solutions
+from service.core.problem import (
+    GoalSolutions,
+    Problem,
+    check_deadline,
+    fill,
+    per_chunk,
+    solve_goals,
+    solve_person,
+)
 from service.core.scene import HandoverRegion
 
-IK_TARGETS_PER_CHUNK = 16384  # human IK targets per batch while scoring: bounds memory
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
 # PR2 IK iterations per start: 20 solves 98 % of random reachable poses with 10 starts, 50 solves 99 % at 2.7x the
 # time (measured on this machine, 640 poses).
@@ -29,8 +39,7 @@ REACH_IK_ITERATIONS = 20
 
 
 def _check(deadline: float | None, stage: str) -> None:
-    if deadline is not None and time.perf_counter() > deadline:
-        raise PlanningTimeoutError(f"the plan exceeded its time budget while {stage}")
+    check_deadline(deadline, stage)
 
 
 @dataclass
@@ -52,15 +61,20 @@ def discretise_grasps(problem: Problem) -> Grasps:
 def score_candidates(
     problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
 ) -> CandidateMetrics:
-    """Metrics [P, R] of every handover pose with every robot grasp: human IK in chunks of poses."""
-    K = len(grasps.human)
-    chunk = max(1, IK_TARGETS_PER_CHUNK // max(K, 1))
-    parts = []
-    for pose_chunk in poses.split(chunk):
+    """Metrics [P, R] of every handover pose with every robot grasp: human IK in chunks of poses, each of at most
+    `IK_SOLUTIONS_PER_CHUNK` solutions (or one pose)."""
+    P, K = poses.shape[0], len(grasps.human)
+    chunk = per_chunk(K * problem.solutions_per_target)
+    count, Z, E, S = (torch.zeros(P, K, dtype=DTYPE) for _ in range(4))
+    hand = GraspStats(count, Z, E, S, shift=torch.zeros(P, dtype=DTYPE))
+    for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
-        solutions = solve_person(problem, pose_chunk, grasps.human.object_T_grasp)
-        parts.append(reduce_solutions(solutions.cost, solutions.valid, problem.rationality))
-    hand = GraspStats(*(torch.cat([getattr(p, f) for p in parts]) for f in ("count", "Z", "E", "S", "shift")))
+        rows = slice(start, start + chunk)
+        solutions = solve_person(problem, poses[rows], grasps.human.object_T_grasp)
+        part = reduce_solutions(solutions.cost, solutions.valid, problem.rationality)
+        del solutions
+        fill(hand, part, rows)
+        del part
     return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
 
 
@@ -107,7 +121,7 @@ def search(problem: Problem, region: HandoverRegion, deadline: float | None = No
     poses = region.poses(problem.person)
     timings = {"discretise": time.perf_counter() - start}
     mark = time.perf_counter()
-    goals = solve_goals(problem, grasps.human)
+    goals = solve_goals(problem, grasps.human, deadline)
     timings["goal_ik"] = time.perf_counter() - mark
     mark = time.perf_counter()
     metrics = score_candidates(problem, grasps, poses, goals, deadline)
@@ -166,6 +180,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     indices = torch.cat(chosen).tolist() if chosen else []
     configurations = torch.cat(chosen_q) if chosen_q else torch.zeros(0, 7, dtype=torch.float64)
     for index, robot_q in zip(indices, configurations, strict=True):
+        _check(deadline, "describing the plans")
         p, r = divmod(index, R)
         tool = grasps.robot.object_T_grasp[r]
         detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r])
@@ -205,14 +220,18 @@ class Evaluation:
     reason: str | None
 
 
-def evaluate(problem: Problem, world_T_object: torch.Tensor, object_T_tool: torch.Tensor) -> Evaluation:
-    """One candidate in full detail (any object and tool pose, not only grid ones)."""
+def evaluate(
+    problem: Problem, world_T_object: torch.Tensor, object_T_tool: torch.Tensor, deadline: float | None = None
+) -> Evaluation:
+    """One candidate in full detail (any object and tool pose, not only grid ones); `deadline` as in `plan`."""
     grasps = discretise_grasps(problem)
     free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], problem.person.arm.hand, problem.clearance)
-    goals = solve_goals(problem, grasps.human)
+    goals = solve_goals(problem, grasps.human, deadline)
+    _check(deadline, "describing the candidate")
     try:
         detail = describe(problem, grasps.human, goals, world_T_object, object_T_tool, free[:, 0])
     except PlanningError as error:
         return Evaluation(None, None, str(error))
+    _check(deadline, "checking the PR2's reach")
     ok, q = reach(problem, (world_T_object @ object_T_tool)[None])
     return Evaluation(detail, q[0] if ok[0] else None, None if ok[0] else "the PR2 cannot reach this tool pose")

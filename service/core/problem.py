@@ -1,20 +1,52 @@
 """A planning problem (the object, goals, person, robot, cost, choice model and discretisation) and the
-person's IK, which depends on the handover pose and the human grasp only, never on the robot's grasp."""
+person's IK, which depends on the handover pose and the human grasp only, never on the robot's grasp.
+
+Human IK runs in chunks of at most `IK_SOLUTIONS_PER_CHUNK` solutions (targets x solutions per target, so that
+more swivel samples make smaller chunks of targets), which bounds the memory of every phase; the deadline is
+checked between chunks.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
+from kinematics import srs_ik
 from kinematics.se3 import invert
 from service.core.costs import CostFunction
-from service.core.errors import PlanningError
+from service.core.errors import PlanningError, PlanningTimeoutError
 from service.core.grasps import GraspSet
-from service.core.metrics import GoalCosts, goal_costs
+from service.core.metrics import DTYPE, GoalCosts, goal_costs
 from service.core.objects import HandoverObject
 from service.core.scene import Person, RobotPlacement
+
+# Human IK solutions per batch (16,384 targets at the default 16 swivel samples, 32 solutions per target): the
+# working memory of a batch is ~110 bytes per solution (IK, cost and reduction in float64; measured), ~60 MB.
+IK_SOLUTIONS_PER_CHUNK = 16384 * 32
+
+
+def check_deadline(deadline: float | None, stage: str) -> None:
+    """PlanningTimeoutError once `deadline` (a `time.perf_counter()` value of this process) has passed."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise PlanningTimeoutError(f"the plan exceeded its time budget while {stage}")
+
+
+def per_chunk(solutions_each: int) -> int:
+    """How many items of `solutions_each` IK solutions each make one chunk (at least one item)."""
+    return max(1, IK_SOLUTIONS_PER_CHUNK // max(solutions_each, 1))
+
+
+def fill(whole: Any, part: Any, at: slice | tuple[slice, ...]) -> None:
+    """Copy each tensor field of the dataclass `part` into `[at]` of the same field of `whole` (a chunk's results
+    into tensors allocated up front: small tensors kept between chunks' large temporaries fragment the heap, and
+    a process grew by ~10 MB a chunk, 1.2 GB at 256 swivel samples, when the chunks were concatenated at the end)."""
+    for field in dataclasses.fields(whole):
+        getattr(whole, field.name)[at] = getattr(part, field.name)
 
 
 @dataclass(frozen=True)
@@ -53,6 +85,11 @@ class Problem:
         if self.goals.ndim != 3 or self.goals.shape[1:] != (4, 4) or len(self.goal_names) != self.goals.shape[0]:
             raise PlanningError("goals: expected [G, 4, 4] world_T_object poses with one name each")
 
+    @property
+    def solutions_per_target(self) -> int:
+        """N: human IK solutions of one target (swivel samples x the elbow branches the joint limits allow)."""
+        return srs_ik.solutions_per_target(self.person.arm.geometry, self.swivel_samples)
+
 
 @dataclass
 class Solutions:
@@ -79,14 +116,35 @@ class GoalSolutions:
     costs: GoalCosts
 
 
-def solve_goals(problem: Problem, human: GraspSet) -> GoalSolutions | None:
-    """Goal IK and costs; PlanningError naming any goal that no human grasp reaches."""
-    if problem.goals.shape[0] == 0:
+def solve_goals(problem: Problem, human: GraspSet, deadline: float | None = None) -> GoalSolutions | None:
+    """Goal IK and costs, in chunks of goals (IK) and of grasps (costs); PlanningError naming any goal that no
+    human grasp reaches."""
+    G, K = problem.goals.shape[0], len(human)
+    if G == 0:
         return None
-    per_goal = solve_person(problem, problem.goals, human.object_T_grasp)  # [G, K, N]
-    unreachable = [name for name, ok in zip(problem.goal_names, per_goal.valid.any(-1).any(-1), strict=True) if not ok]
+    solutions: Solutions | None = None
+    step = per_chunk(K * problem.solutions_per_target)
+    for start in range(0, G, step):
+        check_deadline(deadline, "solving the goals' IK")
+        rows = slice(start, start + step)
+        part = solve_person(problem, problem.goals[rows], human.object_T_grasp)  # [g, K, N]
+        if solutions is None:  # [K, G, N], filled chunk by chunk (its pages become resident as they are written)
+            solutions = Solutions(*(t.new_empty(K, G, *t.shape[2:]) for t in (part.q, part.valid, part.cost)))
+        fill(solutions, Solutions(*(t.transpose(0, 1) for t in (part.q, part.valid, part.cost))), (slice(None), rows))
+        del part
+    assert solutions is not None
+    reached = solutions.valid.any(-1).any(0)
+    unreachable = [name for name, ok in zip(problem.goal_names, reached.tolist(), strict=True) if not ok]
     if unreachable:
         raise PlanningError(f"goal(s) {unreachable} out of the person's reach with every human grasp")
-    solutions = Solutions(*(t.transpose(0, 1) for t in (per_goal.q, per_goal.valid, per_goal.cost)))
-    costs = goal_costs(solutions.cost, solutions.valid, problem.rationality, problem.regrasp_penalty)
+    costs = GoalCosts(*(torch.zeros(K, dtype=DTYPE) for _ in range(3)))  # filled in place, as the IK
+    step = per_chunk(G * problem.solutions_per_target)
+    for start in range(0, K, step):
+        check_deadline(deadline, "computing the goals' costs")
+        rows = slice(start, start + step)
+        fill(
+            costs,
+            goal_costs(solutions.cost[rows], solutions.valid[rows], problem.rationality, problem.regrasp_penalty),
+            rows,
+        )
     return GoalSolutions(solutions, costs)

@@ -5,17 +5,22 @@ and the compute pool are the runtime's, shared with the zenoh adapter.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
+import signal
+import threading
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator, Sequence
 from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from importlib.metadata import version
 from typing import Annotated, Any
 
 import uvicorn
 from fastapi import FastAPI, Query, Request, Response
+from pydantic import BaseModel
 
+from service.http.bodies import json_body
 from service.http.errors import ApiError, error_response, install_error_handlers
 from service.http.metrics import HttpMetrics
 from service.runtime import models
@@ -55,6 +60,30 @@ def query(model: type[Any], field: str) -> Any:
     return Query(description=info.description, **bounds)
 
 
+def json_request(model: type[BaseModel]) -> dict[str, Any]:
+    """The OpenAPI request body of a route that reads `model` itself (bounded, off the event loop)."""
+    schema = {"$ref": f"#/components/schemas/{model.__name__}"}
+    return {"requestBody": {"required": True, "content": {"application/json": {"schema": schema}}}}
+
+
+def with_request_schemas(app: FastAPI, models: Sequence[type[BaseModel]]) -> None:
+    """Add the request models' schemas to the app's OpenAPI components (the routes refer to them)."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            document = generate()
+            components = document.setdefault("components", {}).setdefault("schemas", {})
+            for model in models:
+                schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+                components.update(schema.pop("$defs", {}))
+                components[model.__name__] = schema
+            app.openapi_schema = document
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
 Companion = Callable[[PlanningService], AbstractAsyncContextManager[object]]
 
 
@@ -69,10 +98,14 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         planning.start()
-        async with AsyncExitStack() as stack:
-            for companion in companions:
-                await stack.enter_async_context(companion(planning))
-            yield
+        try:
+            await planning.ready()  # listen once the workers are warm: warm-up counts against no request's budget
+            async with AsyncExitStack() as stack:
+                for companion in companions:
+                    await stack.enter_async_context(companion(planning))
+                yield
+        finally:
+            await planning.stop(settings.shutdown_grace_s)
 
     app = FastAPI(
         title="Handover planner",
@@ -83,6 +116,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     app.state.settings = settings
     app.state.metrics = http_metrics
     install_error_handlers(app)
+    with_request_schemas(app, [PlanRequest, EvaluateRequest])
 
     @app.middleware("http")
     async def observe(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
@@ -95,15 +129,31 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         http_metrics.observe(request, response.status_code, time.perf_counter() - start)
         return response
 
-    @app.post("/v1/plan", responses=errors(413, 422, 504))
-    async def plan(body: PlanRequest) -> PlanResponse:
+    @app.post(
+        "/v1/plan",
+        response_model=PlanResponse,
+        responses=errors(413, 422, 503, 504),
+        openapi_extra=json_request(PlanRequest),
+    )
+    async def plan(request: Request) -> Response:
         """Rank every candidate (robot grasp x handover pose) and return the best the PR2 reaches."""
-        return await planning.plan(body, time.perf_counter())
+        arrival = time.perf_counter()
+        body = await json_body(request, PlanRequest, settings.limits)
+        text = await planning.plan_json(body, arrival, disconnected=request.is_disconnected)
+        return Response(text, media_type="application/json")
 
-    @app.post("/v1/evaluate", responses=errors(413, 422, 504))
-    async def evaluate(body: EvaluateRequest) -> EvaluateResponse:
+    @app.post(
+        "/v1/evaluate",
+        response_model=EvaluateResponse,
+        responses=errors(413, 422, 503, 504),
+        openapi_extra=json_request(EvaluateRequest),
+    )
+    async def evaluate(request: Request) -> Response:
         """Evaluate one candidate (object pose and robot grasp) in full detail."""
-        return await planning.evaluate(body, time.perf_counter())
+        arrival = time.perf_counter()
+        body = await json_body(request, EvaluateRequest, settings.limits)
+        text = await planning.evaluate_json(body, arrival, disconnected=request.is_disconnected)
+        return Response(text, media_type="application/json")
 
     @app.get("/v1/objects")
     def objects() -> list[ObjectSummary]:
@@ -152,8 +202,32 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     return app
 
 
+class DrainingServer(uvicorn.Server):
+    """uvicorn's server, except that SIGTERM or SIGINT ends the process with status 0 once it has drained
+    (uvicorn re-raises the signal after its graceful shutdown, so the process would die of it)."""
+
+    @contextlib.contextmanager
+    def capture_signals(self) -> Iterator[None]:
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        original = {sig: signal.signal(sig, self.handle_exit) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield
+        finally:
+            for sig, handler in original.items():
+                signal.signal(sig, handler)
+
+
 def serve(settings: Settings, companions: Sequence[Companion] = ()) -> None:
-    """Run the service with uvicorn, and its companions, until interrupted."""
+    """Run the service with uvicorn, and its companions, until SIGTERM or SIGINT: then stop accepting, let the
+    requests in flight answer within `shutdown_grace_s`, close the companions, and return."""
     logging.basicConfig(level=settings.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    app = create_app(settings, companions)
-    uvicorn.run(app, host=settings.http.host, port=settings.http.port, log_level=settings.log_level)
+    config = uvicorn.Config(
+        create_app(settings, companions),
+        host=settings.http.host,
+        port=settings.http.port,
+        log_level=settings.log_level,
+        timeout_graceful_shutdown=max(1, round(settings.shutdown_grace_s)),
+    )
+    DrainingServer(config).run()

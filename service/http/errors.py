@@ -57,7 +57,7 @@ def install_error_handlers(app: FastAPI) -> None:
 
     async def _known(request: Request, error: Exception) -> JSONResponse:
         reply = error_reply(error, request.app.state.settings) or INTERNAL
-        return error_response(request, reply.status, reply.kind, reply.details)
+        return error_response(request, reply.status, reply.kind, reply.details, reply.headers)
 
     app.add_exception_handler(HandoverError, _known)
 

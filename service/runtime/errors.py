@@ -36,3 +36,26 @@ class ObjectFileError(HandoverError, ValueError):
 
 class SettingsError(HandoverError, ValueError):
     """Settings that break their schema; the message names each bad environment variable."""
+
+
+class OverloadedError(HandoverError):
+    """Refused at once: `waiting` requests already wait for the `workers`, as many as the queue holds
+    (`max_queue`); the client should retry after `retry_after_s` seconds (answered 503 with Retry-After)."""
+
+    def __init__(self, waiting: int, max_queue: int, workers: int, retry_after_s: int):
+        super().__init__(f"{waiting} requests already wait for {workers} workers")
+        self.waiting, self.max_queue, self.workers, self.retry_after_s = waiting, max_queue, workers, retry_after_s
+
+
+class ShuttingDownError(HandoverError):
+    """Refused: the service is stopping (answered 503)."""
+
+
+class CancelledRequestError(HandoverError):
+    """The client went away while its request waited or ran; the job was dropped or stopped. The answer (499,
+    nginx's "client closed request") reaches no one; it is counted."""
+
+
+class WorkerLostError(HandoverError):
+    """The worker process computing the request died (a crash, or killed for memory); answered as an internal
+    error (500), and logged with the worker's exit status."""

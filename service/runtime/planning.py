@@ -19,11 +19,11 @@ def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanRespons
     return plan_response(problem, scored, selection)
 
 
-def run_evaluate(request: EvaluateRequest) -> EvaluateResponse:
-    """Evaluate one candidate of a request in full."""
+def run_evaluate(request: EvaluateRequest, *, deadline: float | None = None) -> EvaluateResponse:
+    """Evaluate one candidate of a request in full; `deadline` as in `run_plan`."""
     problem = build_problem(request)
     evaluation = planner.evaluate(
-        problem, pose_to_matrix(request.world_T_object), pose_to_matrix(request.object_T_tool)
+        problem, pose_to_matrix(request.world_T_object), pose_to_matrix(request.object_T_tool), deadline
     )
     return evaluate_response(problem, evaluation)
 

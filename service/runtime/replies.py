@@ -14,7 +14,15 @@ from typing import Any, TypeVar
 from pydantic import BaseModel, ValidationError
 
 from service.core.errors import PlanningError, PlanningTimeoutError
-from service.runtime.errors import InvalidRequestError, LimitError, RequestError
+from service.runtime.errors import (
+    CancelledRequestError,
+    InvalidRequestError,
+    LimitError,
+    OverloadedError,
+    RequestError,
+    ShuttingDownError,
+    WorkerLostError,
+)
 from service.runtime.settings import Settings
 from service.wire import ErrorBody, ErrorDetail
 
@@ -24,20 +32,27 @@ M = TypeVar("M", bound=BaseModel)
 
 @dataclass(frozen=True)
 class ErrorReply:
-    """An error answer: HTTP-like `status`, `kind` (for metrics; the `type` of a single detail) and details."""
+    """An error answer: HTTP-like `status`, `kind` (for metrics; the `type` of a single detail) and details;
+    `retry_after_s`, whole seconds after which the client may try again (HTTP's Retry-After), where it applies."""
 
     status: int
     kind: str
     details: list[ErrorDetail]
+    retry_after_s: int | None = None
 
     @property
     def body(self) -> ErrorBody:
         return ErrorBody(detail=self.details)
 
+    @property
+    def headers(self) -> dict[str, str]:
+        """The HTTP headers of the answer beside its body."""
+        return {} if self.retry_after_s is None else {"Retry-After": str(self.retry_after_s)}
 
-def one(status: int, kind: str, msg: str, loc: Location = ()) -> ErrorReply:
+
+def one(status: int, kind: str, msg: str, loc: Location = (), retry_after_s: int | None = None) -> ErrorReply:
     """An error with one detail, of type `kind`."""
-    return ErrorReply(status, kind, [ErrorDetail(loc=list(loc), msg=msg, type=kind)])
+    return ErrorReply(status, kind, [ErrorDetail(loc=list(loc), msg=msg, type=kind)], retry_after_s)
 
 
 INTERNAL = one(500, "internal_error", "internal server error (logged by the server)")
@@ -121,4 +136,18 @@ def error_reply(error: Exception, settings: Settings) -> ErrorReply | None:
         budget_s, variable = settings.compute.plan_time_budget_s, Settings.env_name("compute", "plan_time_budget_s")
         budget = f"budget {budget_s:g} s from arrival, {variable}"
         return one(504, "timeout", f"{error} ({budget})")
+    if isinstance(error, OverloadedError):
+        queue = f"compute.max_queue, {Settings.env_name('compute', 'max_queue')}"
+        workers = f"compute.workers, {Settings.env_name('compute', 'workers')}"
+        msg = (
+            f"the planner is overloaded: {error.waiting} requests already wait for its {error.workers} workers "
+            f"({workers}), as many as its queue holds ({queue}); retry after {error.retry_after_s} s"
+        )
+        return one(503, "overloaded", msg, retry_after_s=error.retry_after_s)
+    if isinstance(error, ShuttingDownError):
+        return one(503, "shutting_down", str(error))
+    if isinstance(error, CancelledRequestError):
+        return one(499, "cancelled", f"{error}: the request was cancelled")
+    if isinstance(error, WorkerLostError):
+        return INTERNAL
     return None

@@ -37,6 +37,19 @@ def configurations(detail: Detail, rows: Configurations) -> list[Configuration]:
     ]
 
 
+def configuration(detail: Detail, rows: Configurations, i: int) -> Configuration:
+    """Row `i` of `rows` alone (a plan names two of its configurations without listing them all)."""
+    k = int(rows.grasp_index[i])
+    return Configuration(
+        grasp=detail.human.name(k),
+        grasp_index=k,
+        q=rows.q[i].tolist(),
+        cost=float(rows.cost[i]),
+        probability=float(rows.probability[i]),
+        goal_index=int(rows.goal_index[i]) if rows.goal_index is not None else None,
+    )
+
+
 def grasp_choices(detail: Detail) -> list[GraspChoice]:
     outlook = detail.grasps
     count = len(outlook.grasp_index)
@@ -79,7 +92,6 @@ def plan(
 ) -> Plan:
     metrics = detail.metrics
     handover_cost, goal_cost = float(metrics.expected_handover[0, 0]), float(metrics.expected_goal[0, 0])
-    handover = configurations(detail, detail.handover)
     histogram = detail.histogram
     return Plan(
         rank=rank,
@@ -99,8 +111,8 @@ def plan(
         expected_goal_cost=goal_cost,
         expected_total_cost=handover_cost + goal_cost,
         grasp_distribution=grasp_choices(detail),
-        most_probable=handover[detail.most_probable],
-        riskiest=handover[detail.riskiest],
+        most_probable=configuration(detail, detail.handover, detail.most_probable),
+        riskiest=configuration(detail, detail.handover, detail.riskiest),
         histogram=CostHistogram(
             edges=histogram.edges.tolist(),
             counts=histogram.counts.tolist(),

@@ -30,29 +30,92 @@ class HttpSettings(Section):
 
 
 class ComputeSettings(Section):
-    """How plans are computed: at most `workers` at once, each with `torch_threads` intra-op threads, each
-    answered within `plan_time_budget_s` of its arrival, queueing included."""
+    """How plans are computed: on `workers` worker processes at once, each with `torch_threads` intra-op
+    threads, at most `max_queue` more waiting for a worker (beyond that a request is refused at once, 503 with a
+    Retry-After), each answered within `plan_time_budget_s` of its arrival, queueing included. A worker whose
+    resident memory passes `worker_max_rss_mb` after a job is replaced; one whose cancelled job has not stopped
+    within `cancel_grace_s` is killed and replaced."""
 
-    workers: Annotated[int, Field(ge=1, le=64, description="Plans and evaluations computed at once.")] = 2
+    workers: Annotated[
+        int,
+        Field(
+            ge=1,
+            le=64,
+            description="Worker processes computing plans and evaluations at once, by default one per available core.",
+        ),
+    ] = Field(default_factory=lambda: ComputeSettings.available_cores())
     torch_threads: Annotated[
         int | None, Field(ge=1, le=64, description="Torch intra-op threads of each worker; default cores // workers.")
     ] = None
     plan_time_budget_s: Annotated[
         float, Field(gt=0, allow_inf_nan=False, description="Seconds from arrival to answer, queueing included.")
     ] = 30.0
+    max_queue: Annotated[
+        int | None,
+        Field(
+            ge=0, le=10_000, description="Requests waiting for a worker before more are refused; default 2 per worker."
+        ),
+    ] = None
+    retry_after_s: Annotated[
+        float | None,
+        Field(
+            gt=0,
+            le=3600,
+            allow_inf_nan=False,
+            description="Retry-After of a refused request, seconds; default estimated from the queue and job times.",
+        ),
+    ] = None
+    cancel_grace_s: Annotated[
+        float,
+        Field(
+            gt=0,
+            le=60,
+            allow_inf_nan=False,
+            description="Seconds a cancelled job may take to stop before its worker is killed and replaced.",
+        ),
+    ] = 1.0
+    worker_max_rss_mb: Annotated[
+        int, Field(ge=100, description="Resident memory (MB) past which a worker is replaced after its job.")
+    ] = 1500
+
+    @staticmethod
+    def available_cores() -> int:
+        """The cores this process may use: its CPU affinity, capped by its cgroup's CPU quota."""
+        from service.runtime.threads import available_cores
+
+        return available_cores()
 
     def intra_op_threads(self) -> int:
         """`torch_threads`, or the cores shared out among the workers, so that busy workers never oversubscribe
         the cores (OpenMP threads that wait for a busy core slow small torch operations tenfold)."""
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-        return self.torch_threads or max(1, cores // self.workers)
+        from service.runtime.threads import share
+
+        return share(self.workers, self.torch_threads)
+
+    def queue_limit(self) -> int:
+        """`max_queue`, or twice the workers."""
+        return self.max_queue if self.max_queue is not None else 2 * self.workers
 
 
 class LimitSettings(Section):
-    """The largest search a server admits (counted before any work, from the request's TSR bounds)."""
+    """The largest search a server admits (counted before any work, from the request's TSR bounds): its size,
+    the human IK solutions it computes, the configurations it lists and its estimated peak memory."""
 
     max_candidates: Annotated[int, Field(ge=1, description="Robot grasps x handover poses of one search.")] = 500_000
     max_human_ik_targets: Annotated[int, Field(ge=1, description="Human IK targets of one request.")] = 2_000_000
+    max_ik_solutions: Annotated[
+        int,
+        Field(ge=1, description="Human IK solutions of one request: targets of every phase x solutions per target."),
+    ] = 80_000_000
+    max_listed_configurations: Annotated[
+        int, Field(ge=1, description="Configurations an evaluation lists: human grasps x solutions x (1 + goals).")
+    ] = 200_000
+    max_request_memory_mb: Annotated[
+        int, Field(ge=1, description="Estimated peak memory of one request (MB), counted before any work.")
+    ] = 1024
+    max_body_bytes: Annotated[
+        int, Field(ge=1024, description="Bytes of one request body (HTTP) or payload (zenoh), counted while reading.")
+    ] = 4 * 1024 * 1024
 
 
 Endpoints = Annotated[list[str], NoDecode]
@@ -99,6 +162,15 @@ class Settings(BaseSettings):
     limits: LimitSettings = LimitSettings()
     zenoh: ZenohSettings = ZenohSettings()
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
+    shutdown_grace_s: Annotated[
+        float,
+        Field(
+            gt=0,
+            le=600,
+            allow_inf_nan=False,
+            description="Seconds to finish in-flight work after SIGTERM (below Docker's 10 s stop timeout).",
+        ),
+    ] = 8.0
 
     @staticmethod
     def env_name(section: str, field: str | None = None) -> str:

@@ -16,16 +16,17 @@ import logging
 import time
 from collections.abc import Awaitable, Callable, Coroutine
 from functools import partial
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import anyio
 import zenoh
 from prometheus_client import Counter
 from pydantic import BaseModel, ValidationError
 
+from service.runtime.decoding import body_too_large, decode
 from service.runtime.errors import InvalidRequestError
 from service.runtime.models import pr2_urdf
-from service.runtime.replies import INTERNAL, error_reply, one, parse_body, validation_details
+from service.runtime.replies import INTERNAL, error_reply, one, validation_details
 from service.runtime.service import PlanningService
 from service.wire import EvaluateRequest, PlanRequest, RobotSpec
 from service.wire.zenoh import (
@@ -38,10 +39,12 @@ from service.wire.zenoh import (
     URDF_ENCODING,
     alive_key,
     encoding,
+    planner_key,
     session_config,
 )
 
-Compute = Callable[[bytes, float], Awaitable[BaseModel | str]]
+M = TypeVar("M", bound=BaseModel)
+Compute = Callable[[bytes | None, float], Awaitable[BaseModel | str]]
 Job = Callable[[], Coroutine[Any, Any, None]]
 SHUTTING_DOWN = one(503, "shutting_down", "the planner is shutting down; ask another one or try again")
 logger = logging.getLogger("service.zenoh")
@@ -75,9 +78,12 @@ class ZenohBridge:
         self.session = await anyio.to_thread.run_sync(zenoh.open, config)
         self.instance = str(self.session.zid())
         declare = self.session.declare_queryable
+        own_plan, own_evaluate = planner_key(self.instance, "plan"), planner_key(self.instance, "evaluate")
         self.entities = [
             declare(PLAN_KEY, partial(self._on_query, PLAN_KEY, self.plan), complete=True),
             declare(EVALUATE_KEY, partial(self._on_query, EVALUATE_KEY, self.evaluate), complete=True),
+            declare(own_plan, partial(self._on_query, own_plan, self.plan), complete=True),
+            declare(own_evaluate, partial(self._on_query, own_evaluate, self.evaluate), complete=True),
             declare(PR2_URDF_KEY, self._on_urdf_query, complete=True),
             self.session.declare_subscriber(REQUESTS_SUBSCRIPTION, self._on_request),
             self.session.liveliness().declare_token(alive_key(self.instance)),
@@ -90,16 +96,24 @@ class ZenohBridge:
         for entity in reversed(self.entities):
             entity.undeclare()
         await asyncio.sleep(0)  # run the hand-overs scheduled before the undeclarations: they are refused
-        if self.tasks:
-            await asyncio.wait(set(self.tasks))
+        if self.tasks:  # the requests in flight answer within the grace; the rest are cancelled
+            _, late = await asyncio.wait(set(self.tasks), timeout=self.planning.settings.shutdown_grace_s)
+            for task in late:
+                task.cancel()
         self.session.close()
         logger.info("zenoh session %s closed", self.instance)
 
     # Callbacks, on zenoh's threads: no work beyond handing over to the event loop.
 
+    def _bounded(self, payload: zenoh.ZBytes | None) -> bytes | None:
+        """The payload's bytes; None (answered 413 on the event loop) past the body-size limit, not copied."""
+        if payload is None:
+            return b""
+        return payload.to_bytes() if len(payload) <= self.planning.settings.limits.max_body_bytes else None
+
     def _on_query(self, key: str, compute: Compute, query: zenoh.Query) -> None:
         arrival = time.perf_counter()
-        payload = query.payload.to_bytes() if query.payload is not None else b""
+        payload = self._bounded(query.payload)
         self._hand_over(partial(self._answer_query, query, key, compute, payload, arrival), query)
 
     def _on_urdf_query(self, query: zenoh.Query) -> None:
@@ -112,7 +126,8 @@ class ZenohBridge:
             return
         arrival = time.perf_counter()
         answer_key = PLANS + str(sample.key_expr).removeprefix(REQUESTS)
-        self._hand_over(partial(self._answer_request, answer_key, sample.payload.to_bytes(), arrival), answer_key)
+        payload = self._bounded(sample.payload)
+        self._hand_over(partial(self._answer_request, answer_key, payload, arrival), answer_key)
 
     def _hand_over(self, job: Job, refuse_to: zenoh.Query | str) -> None:
         try:
@@ -138,28 +153,32 @@ class ZenohBridge:
             with to:
                 to.reply_err(body, encoding=encoding(status))
 
-    async def _answer_query(self, query: zenoh.Query, key: str, compute: Compute, payload: bytes, at: float) -> None:
+    async def _answer_query(
+        self, query: zenoh.Query, key: str, compute: Compute, payload: bytes | None, at: float
+    ) -> None:
         with query:  # drops the query when answered: the querier's get ends without waiting for its timeout
-            status, text = await self._answer(key, compute, payload, at)
+            status, text, form = await self._answer(key, compute, payload, at)
             if status == 200:
-                query.reply(key, text, encoding=encoding(status))
+                query.reply(key, text, encoding=form)
             else:
-                query.reply_err(text, encoding=encoding(status))
+                query.reply_err(text, encoding=form)
 
     async def _answer_urdf(self, query: zenoh.Query, compute: Compute, at: float) -> None:
         with query:
-            status, text = await self._answer(PR2_URDF_KEY, compute, b"", at)
+            status, text, form = await self._answer(PR2_URDF_KEY, compute, b"", at)
             if status == 200:
                 query.reply(PR2_URDF_KEY, text, encoding=URDF_ENCODING)
             else:
-                query.reply_err(text, encoding=encoding(status))
+                query.reply_err(text, encoding=form)
 
-    async def _answer_request(self, answer_key: str, payload: bytes, at: float) -> None:
-        status, text = await self._answer(REQUESTS, self.plan, payload, at)
-        self.session.put(answer_key, text, encoding=encoding(status))
+    async def _answer_request(self, answer_key: str, payload: bytes | None, at: float) -> None:
+        _, text, form = await self._answer(REQUESTS, self.plan, payload, at)
+        self.session.put(answer_key, text, encoding=form)
 
-    async def _answer(self, key: str, compute: Compute, payload: bytes, arrival: float) -> tuple[int, str]:
-        """(status, text): the response (JSON, or a URDF), or the error body HTTP gives for the same request."""
+    async def _answer(self, key: str, compute: Compute, payload: bytes | None, arrival: float) -> tuple[int, str, str]:
+        """(status, text, encoding): the response (JSON, or a URDF), or the error body HTTP gives for the same
+        request, with its Retry-After in the encoding where HTTP sends one."""
+        retry_after_s = None
         try:
             result = await compute(payload, arrival)
             status, text = 200, result if isinstance(result, str) else result.model_dump_json()
@@ -168,17 +187,22 @@ class ZenohBridge:
             if reply is None:
                 logger.exception("internal error on zenoh %s", key)
                 reply = INTERNAL
-            status, text = reply.status, reply.body.model_dump_json()
+            status, text, retry_after_s = reply.status, reply.body.model_dump_json(), reply.retry_after_s
         self.answers.labels(key.rsplit("/", 1)[-1], str(status)).inc()
-        return status, text
+        return status, text, encoding(status, retry_after_s)
 
-    async def plan(self, payload: bytes, arrival: float) -> BaseModel:
-        return await self.planning.plan(parse_body(PlanRequest, payload), arrival)
+    async def _decode(self, model: type[M], payload: bytes | None) -> M:
+        if payload is None:
+            raise body_too_large(self.planning.settings.limits)
+        return await decode(model, payload)
 
-    async def evaluate(self, payload: bytes, arrival: float) -> BaseModel:
-        return await self.planning.evaluate(parse_body(EvaluateRequest, payload), arrival)
+    async def plan(self, payload: bytes | None, arrival: float) -> str:
+        return await self.planning.plan_json(await self._decode(PlanRequest, payload), arrival)
 
-    async def pr2_urdf(self, torso: str | None, payload: bytes, arrival: float) -> str:
+    async def evaluate(self, payload: bytes | None, arrival: float) -> str:
+        return await self.planning.evaluate_json(await self._decode(EvaluateRequest, payload), arrival)
+
+    async def pr2_urdf(self, torso: str | None, payload: bytes | None, arrival: float) -> str:
         """The URDF of the planner's PR2 arm (`kinematics.PR2Arm`) at the query's `torso` (the wire's default if
         none; validated as HTTP's query parameter), built off the event loop."""
         try:

@@ -5,10 +5,12 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import httpx
+import pytest
 from typer.testing import CliRunner
 
 from service.cli.main import app
@@ -84,3 +86,36 @@ def test_serve_runs_the_service_until_interrupted_and_its_first_request_works():
         process.send_signal(signal.SIGINT)
         process.communicate(timeout=30)
     assert process.returncode == 0
+
+
+def test_sigterm_answers_the_plans_in_flight_then_exits_0():
+    sock = loopback_socket()
+    port = sock.getsockname()[1]
+    sock.close()
+    url = f"http://127.0.0.1:{port}"
+    process = subprocess.Popen([HANDOVER, "serve", "--port", str(port)], stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                httpx.get(f"{url}/healthz")
+                break
+            except httpx.ConnectError:
+                assert process.poll() is None and time.monotonic() < deadline, "the server did not start"
+                time.sleep(0.1)
+        slow = {"object": "mug", "goals": ["shelf_right_upright"], "region": {"counts": [3, 3, 3], "orientations": 16}}
+        answers: list[httpx.Response] = []
+        client = threading.Thread(target=lambda: answers.append(httpx.post(f"{url}/v1/plan", json=slow, timeout=60)))
+        client.start()
+        time.sleep(0.3)  # the plan is in flight
+        stopped = time.monotonic()
+        process.send_signal(signal.SIGTERM)
+        client.join(timeout=30)
+        assert process.wait(timeout=30) == 0
+        assert time.monotonic() - stopped < 15
+        assert answers and answers[0].status_code == 200 and PlanResponse.model_validate_json(answers[0].text).plans
+        with pytest.raises(httpx.ConnectError):
+            httpx.get(f"{url}/healthz")
+    finally:
+        if process.poll() is None:
+            process.kill()

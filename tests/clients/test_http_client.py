@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from clients.http import AsyncHandoverClient, HandoverClient, Retry, ServiceError
+from clients.retry import retry_after
 from service.wire import EvaluateRequest, ObjectSpec, PlanRequest, PlanResponse
 from tests.live import TINY_PLAN, LiveServer, loopback_socket
 
@@ -176,3 +177,22 @@ def test_the_async_client_raises_service_errors_and_retries_connections(server):
         assert transport.sent == 4
 
     asyncio.run(run())
+
+
+def test_a_shedding_planners_retry_after_is_honoured_then_its_answer_taken():
+    """503 with Retry-After twice, then the answer: the client waits as told (not its own backoff) and succeeds."""
+    answers = iter([(503, {"retry-after": "0.3"}), (503, {"retry-after": "0"}), (200, {})])
+    times: list[float] = []
+
+    def planner(request: httpx.Request) -> httpx.Response:
+        times.append(time.monotonic())
+        status, headers = next(answers)
+        body = {"detail": [{"loc": [], "msg": "busy", "type": "overloaded"}]}
+        return httpx.Response(status, headers=headers, json=body if status != 200 else [])
+
+    transport = httpx.MockTransport(planner)
+    with HandoverClient("http://planner", retry=Retry(retries=3, backoff_s=5.0), transport=transport) as client:
+        assert client.objects() == []
+    assert len(times) == 3 and 0.3 <= times[1] - times[0] < 2.0 and times[2] - times[1] < 2.0
+    assert retry_after("Wed, 21 Oct 2015 07:28:00 GMT") == 0.0 and retry_after("soon") is None
+    assert retry_after(None) is None and retry_after("2.5") == 2.5

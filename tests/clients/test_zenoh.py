@@ -14,6 +14,7 @@ from typing import Any
 
 import httpx
 import pytest
+from prometheus_client.parser import text_string_to_metric_families
 from pydantic import TypeAdapter
 
 from clients.executor import OPEN, Publication
@@ -95,6 +96,15 @@ def test_bad_payloads_get_the_http_error_bodies_and_the_next_query_succeeds(plan
     assert len(results[-1]["ok"]["plans"]) == 1
 
 
+def test_a_payload_over_the_body_size_limit_is_refused_at_once_as_over_http(planner):
+    size = 5 * 1024 * 1024  # over the default 4 MiB
+    result = robot("oversized", [planner.endpoint], size, TINY_PLAN)
+    padded = '{"object": "mug", "goals": [' + '"a", ' * ((size - 34) // 5) + '"b"]}'
+    assert result["refused"] == over_http(planner, padded)
+    assert result["refused"]["status"] == 413 and "HANDOVER_LIMITS_MAX_BODY_BYTES" in str(result["refused"]["body"])
+    assert result["seconds"] < 2.0 and result["after"]
+
+
 def test_pubsub_round_trip_answers_each_request_on_its_own_key(planner):
     bad = {**TINY_PLAN, "goals": ["moon"]}
     results = robot("pubsub", [planner.endpoint], "pr2", [TINY_PLAN, bad, TINY_PLAN])
@@ -116,6 +126,28 @@ def test_planners_share_the_keys_and_a_query_reaches_one(planners):
     assert len(result["planners"]) == 2
     assert result["best_matching"] == [200] and result["all"] == [200, 200]
     assert result["plans"] == 1
+
+
+def zenoh_answers(planner: Planner) -> float:
+    """The plans a planner has answered over zenoh (its /metrics)."""
+    text = httpx.get(f"{planner.url}/metrics", timeout=10).text
+    return sum(
+        sample.value
+        for family in text_string_to_metric_families(text)
+        for sample in family.samples
+        if sample.name == "handover_zenoh_answers_total" and sample.labels.get("key") == "plan"
+    )
+
+
+def test_two_planners_behind_one_router_share_a_clients_queries():
+    router = Planner(mode="router").start().wait_ready()
+    behind = Planner(mode="client", connect=[router.endpoint]).start().wait_ready()
+    try:
+        result = robot("spread", [router.endpoint], "client", TINY_PLAN, 6)
+        assert len(result["planners"]) == 2 and result["answered"] == [1] * 6
+        assert zenoh_answers(router) == zenoh_answers(behind) == 3  # round robin over the two
+    finally:
+        assert [p.stop() for p in (behind, router)] == [True, True]
 
 
 def test_the_planner_answers_the_pr2_urdf_as_over_http_and_refuses_bad_parameters(planner):

@@ -147,7 +147,14 @@ def test_compose_builds_this_dockerfile_and_publishes_the_default_port(compose):
     context = (COMPOSE.parent / planner["build"]["context"]).resolve()
     assert context == ROOT and (context / planner["build"]["dockerfile"]).resolve() == DOCKERFILE
     port = Settings().http.port
-    assert planner["ports"] == [f"{port}:{port}"]
+    replicas = re.fullmatch(r"\$\{PLANNER_REPLICAS:-(\d+)\}", str(planner["deploy"]["replicas"]))
+    assert replicas and int(replicas.group(1)) >= 2  # several planners share the router's queries
+    (ports,) = planner["ports"]
+    host, container = ports.split(":")
+    first, last = map(int, host.split("-"))
+    assert first == int(container) == port and last - first + 1 >= int(replicas.group(1))  # a host port each
+    grace = float(planner["environment"]["HANDOVER_SHUTDOWN_GRACE_S"])
+    assert grace < float(planner["stop_grace_period"].removesuffix("s"))  # drained before Docker kills it
     assert "zenoh" in planner["depends_on"]
 
 

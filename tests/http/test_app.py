@@ -190,10 +190,18 @@ def test_a_plan_past_the_time_budget_gives_504():
         assert_serving(http)
 
 
-def test_an_internal_error_is_logged_not_shown(http, monkeypatch, caplog):
-    def broken(request: Any, deadline: float | None = None) -> Any:
-        raise RuntimeError("secret internals")
+def broken(request: Any, deadline: float | None = None) -> Any:
+    """A planner with a bug (module level: the worker process runs it by reference)."""
+    raise RuntimeError("secret internals")
 
+
+def slow_evaluate(request: EvaluateRequest, deadline: float | None = None) -> EvaluateResponse:
+    """An evaluation that holds its worker for 0.6 s, whatever its deadline."""
+    time.sleep(0.6)
+    return planning.run_evaluate(request)
+
+
+def test_an_internal_error_is_logged_not_shown(http, monkeypatch, caplog):
     monkeypatch.setattr(runtime_service, "run_plan", broken)
     with caplog.at_level(logging.ERROR, logger="service.http"):
         response = http.post("/v1/plan", json=TINY_PLAN)
@@ -272,15 +280,7 @@ def test_openapi_docs_list_the_routes(http):
 def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch):
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     request = {"object": "mug", "human_resolution": TINY_PLAN["human_resolution"]}
-    answer = planning.run_evaluate(
-        EvaluateRequest.model_validate({**request, "world_T_object": pose, "object_T_tool": pose})
-    )
-
-    def slow(body: EvaluateRequest) -> EvaluateResponse:
-        time.sleep(0.6)
-        return answer
-
-    monkeypatch.setattr(runtime_service, "run_evaluate", slow)
+    monkeypatch.setattr(runtime_service, "run_evaluate", slow_evaluate)
     with LiveServer(Settings(compute={"workers": 1, "plan_time_budget_s": 0.3})) as live:
 
         def post(results: list[httpx.Response]) -> None:
@@ -300,3 +300,35 @@ def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch
     assert first[0].status_code == 200
     detail = only_error(second[0], 504)
     assert "waited for a free worker" in detail["msg"] and "0.3 s" in detail["msg"]
+
+
+def test_a_body_over_the_size_limit_is_refused_at_once_while_healthz_answers():
+    limits = {"max_body_bytes": 64 * 1024}
+    with LiveServer(Settings(limits=limits)) as live, httpx.Client(base_url=live.url, timeout=30) as http:
+        declared = b'{"object": "mug", "goals": [' + b'"a", ' * 200_000 + b'"b"]}'  # ~1 MB, Content-Length set
+        start = time.perf_counter()
+        detail = only_error(post_json(http, "/v1/plan", declared.decode()), 413)
+        assert time.perf_counter() - start < 2.0
+        assert detail["type"] == "limit_exceeded" and "HANDOVER_LIMITS_MAX_BODY_BYTES" in detail["msg"]
+
+        def stream() -> Iterator[bytes]:  # no Content-Length: refused once the stream passes the limit
+            yield b'{"object": "mug", "goals": ['
+            for _ in range(10_000):
+                yield b'"a", ' * 100
+
+        latencies: list[float] = []
+        answers: list[httpx.Response] = []
+        upload = threading.Thread(
+            target=lambda: answers.append(
+                http.post("/v1/plan", content=stream(), headers={"content-type": "application/json"})
+            )
+        )
+        upload.start()
+        while upload.is_alive():
+            start = time.perf_counter()
+            assert_serving(http)
+            latencies.append(time.perf_counter() - start)
+        upload.join()
+        assert only_error(answers[0], 413)["type"] == "limit_exceeded"
+        assert max(latencies, default=0.0) < 1.0, latencies  # /healthz answered throughout
+        assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200

@@ -4,6 +4,7 @@ import pytest
 
 from service.runtime.errors import SettingsError
 from service.runtime.settings import ComputeSettings, Settings, ZenohSettings
+from service.runtime.threads import available_cores
 from service.wire.zenoh import DEFAULT_ENDPOINT
 
 
@@ -15,7 +16,8 @@ def no_variables(monkeypatch):
 
 def test_defaults_without_variables():
     settings = Settings.from_env()
-    assert (settings.http.host, settings.http.port, settings.compute.workers) == ("127.0.0.1", 8000, 2)
+    assert (settings.http.host, settings.http.port) == ("127.0.0.1", 8000)
+    assert settings.compute.workers == available_cores()  # the cores this process may use
     limits = settings.limits
     assert (limits.max_candidates, limits.max_human_ik_targets, settings.compute.plan_time_budget_s) == (
         500_000,

@@ -1,0 +1,80 @@
+"""Deadlines in every phase: a request whose budget runs out stops between chunks of goal IK, scoring, the PR2's
+reach or the plans' detail, within about a second of its deadline (one chunk of work; measured ~0.1-0.3 s)."""
+
+import time
+
+import pytest
+import torch
+
+from service.core import planner
+from service.core.errors import PlanningTimeoutError
+from service.runtime.planning import run_evaluate, run_plan
+from service.runtime.problems import build_problem, region
+from service.wire import EvaluateRequest, PlanRequest
+
+OVERSHOOT_S = 1.0
+POSE = {
+    "position": {"x": 0.4025, "y": -0.42, "z": 1.085},
+    "orientation": {"x": 0.0805, "y": 0.201, "z": -0.1346, "w": 0.967},
+}
+TOOL = {"position": {"x": 0.063, "y": 0.0, "z": 0.065}, "orientation": {"x": -0.1494, "y": 0.9888, "z": 0.0, "w": 0.0}}
+GOALS = ["shelf_right_upright", "table_front_upright", "rack_front_upside_down"] * 400  # 1,200 goals, ~1-3 s of IK
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """One intra-op thread, as each worker of a 2-core server has: two threads that wait for a core busy with
+    other work spin, and slow small operations tenfold."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def overshoot(job, budget_s: float, stage: str) -> float:
+    """Seconds past its deadline that `job(deadline)` raised PlanningTimeoutError naming `stage`."""
+    start = time.perf_counter()
+    deadline = start + budget_s
+    with pytest.raises(PlanningTimeoutError, match=stage):
+        job(deadline)
+    return time.perf_counter() - deadline
+
+
+def test_goal_ik_stops_between_chunks():
+    request = PlanRequest(object="mug", goals=GOALS)
+    assert overshoot(lambda deadline: run_plan(request, deadline), 0.2, "solving the goals' IK") < OVERSHOOT_S
+
+
+def test_an_evaluation_stops_in_its_goal_ik():
+    request = EvaluateRequest(object="mug", goals=GOALS, world_T_object=POSE, object_T_tool=TOOL)
+    late = overshoot(lambda deadline: run_evaluate(request, deadline=deadline), 0.2, "solving the goals' IK")
+    assert late < OVERSHOOT_S
+
+
+def test_scoring_stops_between_chunks():
+    request = PlanRequest(object="mug", swivel_samples=64)  # ~15.9 M solutions, 31 chunks
+    assert overshoot(lambda deadline: run_plan(request, deadline), 0.3, "scoring candidates") < OVERSHOOT_S
+
+
+def test_the_reach_stops_between_batches():
+    # The PR2 across at 1.3 m reaches few candidates: ~7,000 checked in ~110 batches of 64 (~4 s) for 100 plans.
+    request = PlanRequest.model_validate(
+        {"object": "mug", "top_k": 100, "human_resolution": {"metres": 0.05, "radians": 1.0}, "robot": {"x": 1.3}}
+    )
+    problem = build_problem(request)
+    scored = planner.search(problem, region(request.region))
+    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.5, "checking the PR2's reach")
+    assert late < OVERSHOOT_S
+
+
+def test_the_details_stop_between_plans(monkeypatch):
+    request = PlanRequest.model_validate({"object": "mug", "region": {"counts": [2, 2, 2], "orientations": 8}})
+    problem = build_problem(request)
+    scored = planner.search(problem, region(request.region))
+
+    def reaches_all(problem, world_T_tool):  # the reach made instant: the budget runs out in the details
+        return torch.ones(world_T_tool.shape[0], dtype=torch.bool), torch.zeros(world_T_tool.shape[0], 7)
+
+    monkeypatch.setattr(planner, "reach", reaches_all)
+    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.2, "describing the plans")
+    assert late < OVERSHOOT_S
