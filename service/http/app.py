@@ -11,7 +11,7 @@ import logging
 import signal
 import threading
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterator, Sequence
+from collections.abc import AsyncIterator, Callable, Iterator, Sequence
 from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
 from importlib.metadata import version
 from typing import Annotated, Any
@@ -19,6 +19,7 @@ from typing import Annotated, Any
 import uvicorn
 from fastapi import FastAPI, Query, Request, Response
 from pydantic import BaseModel
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.http.bodies import json_body
 from service.http.errors import ApiError, error_response, install_error_handlers
@@ -87,6 +88,37 @@ def with_request_schemas(app: FastAPI, models: Sequence[type[BaseModel]]) -> Non
 Companion = Callable[[PlanningService], AbstractAsyncContextManager[object]]
 
 
+class Observed:
+    """Pure ASGI middleware: counts every request's route, status and latency, and answers an exception that no
+    handler took with the 500 body (logged). Not Starlette's BaseHTTPMiddleware, behind which a route's
+    `request.is_disconnected()` never turns true, so a plan whose client hung up could not be cancelled."""
+
+    def __init__(self, app: ASGIApp):
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start, status, started = time.perf_counter(), 500, False
+
+        async def sending(message: Message) -> None:
+            nonlocal status, started
+            if message["type"] == "http.response.start":
+                status, started = message["status"], True
+            await send(message)
+
+        request = Request(scope)
+        try:
+            await self.app(scope, receive, sending)
+        except Exception:
+            logger.exception("internal error on %s %s", request.method, request.url.path)
+            if not started:
+                await error_response(request, INTERNAL.status, INTERNAL.kind, INTERNAL.details)(scope, receive, send)
+        finally:
+            request.app.state.metrics.observe(request, status, time.perf_counter() - start)
+
+
 def create_app(settings: Settings | None = None, companions: Sequence[Companion] = ()) -> FastAPI:
     """The service's app; `settings` default to the `HANDOVER_*` environment variables. Its lifespan starts the
     planning service, then runs each companion on it (another transport, e.g. the zenoh bridge) while it serves:
@@ -118,16 +150,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     install_error_handlers(app)
     with_request_schemas(app, [PlanRequest, EvaluateRequest])
 
-    @app.middleware("http")
-    async def observe(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
-        start = time.perf_counter()
-        try:
-            response = await call_next(request)
-        except Exception:
-            logger.exception("internal error on %s %s", request.method, request.url.path)
-            response = error_response(request, INTERNAL.status, INTERNAL.kind, INTERNAL.details)
-        http_metrics.observe(request, response.status_code, time.perf_counter() - start)
-        return response
+    app.add_middleware(Observed)
 
     @app.post(
         "/v1/plan",

@@ -196,8 +196,9 @@ def broken(request: Any, deadline: float | None = None) -> Any:
 
 
 def slow_evaluate(request: EvaluateRequest, deadline: float | None = None) -> EvaluateResponse:
-    """An evaluation that holds its worker for 0.6 s, whatever its deadline."""
-    time.sleep(0.6)
+    """An evaluation that holds its worker for 1.3 s, past a 1 s budget (not past the budget and the pool's 1 s
+    cancel grace, after which a job that does not stop loses its worker)."""
+    time.sleep(1.3)
     return planning.run_evaluate(request)
 
 
@@ -281,7 +282,7 @@ def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     request = {"object": "mug", "human_resolution": TINY_PLAN["human_resolution"]}
     monkeypatch.setattr(runtime_service, "run_evaluate", slow_evaluate)
-    with LiveServer(Settings(compute={"workers": 1, "plan_time_budget_s": 0.3})) as live:
+    with LiveServer(Settings(compute={"workers": 1, "plan_time_budget_s": 1.0})) as live:
 
         def post(results: list[httpx.Response]) -> None:
             with httpx.Client(base_url=live.url, timeout=30) as own:
@@ -293,13 +294,13 @@ def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch
         second: list[httpx.Response] = []
         threads = [threading.Thread(target=post, args=(first,)), threading.Thread(target=post, args=(second,))]
         threads[0].start()
-        time.sleep(0.1)
+        time.sleep(0.3)
         threads[1].start()
         for thread in threads:
             thread.join()
     assert first[0].status_code == 200
     detail = only_error(second[0], 504)
-    assert "waited for a free worker" in detail["msg"] and "0.3 s" in detail["msg"]
+    assert "waited for a free worker" in detail["msg"] and "budget 1 s" in detail["msg"]
 
 
 def test_a_body_over_the_size_limit_is_refused_at_once_while_healthz_answers():
@@ -332,3 +333,31 @@ def test_a_body_over_the_size_limit_is_refused_at_once_while_healthz_answers():
         assert only_error(answers[0], 413)["type"] == "limit_exceeded"
         assert max(latencies, default=0.0) < 1.0, latencies  # /healthz answered throughout
         assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
+
+
+def counter(http: httpx.Client, name: str, **labels: str) -> float:
+    """A counter's value in the server's /metrics (0 before its first count)."""
+    return sum(
+        sample.value
+        for family in text_string_to_metric_families(http.get("/metrics").text)
+        for sample in family.samples
+        if sample.name == f"{name}_total" and all(sample.labels.get(k) == v for k, v in labels.items())
+    )
+
+
+def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait():
+    fine = {"metres": 0.02, "radians": 0.3927}
+    slow = {**TINY_PLAN, "region": {"counts": [3, 3, 3], "orientations": 128}, "human_resolution": fine, "top_k": 5}
+    settings = Settings(compute={"workers": 1, "torch_threads": 1})
+    with LiveServer(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
+        if True:
+            start = time.perf_counter()
+            assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
+            tiny_s = time.perf_counter() - start
+            with pytest.raises(httpx.ReadTimeout), httpx.Client(base_url=live.url, timeout=0.5) as impatient:
+                impatient.post("/v1/plan", json=slow)  # hangs up after 0.5 s, its plan running
+            start = time.perf_counter()
+            assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
+            waited_s = time.perf_counter() - start
+            assert waited_s < tiny_s + 1.5, (waited_s, tiny_s)  # the slow plan (3 s alone) was stopped
+            assert counter(http, "handover_requests_cancelled", reason="disconnected") == 1
