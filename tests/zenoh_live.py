@@ -27,7 +27,7 @@ TINY_PLAN: dict[str, Any] = {
     "robot_resolution": {"metres": 0.05, "radians": 1.0},
     "top_k": 1,
 }
-EXIT_TIMEOUT_S = 30.0
+EXIT_TIMEOUT_S = 45.0
 CLOSED = re.compile(r"zenoh session [0-9a-f]+ closed")
 SHUT_DOWN = "Application shutdown complete."
 
@@ -70,7 +70,13 @@ class Planner:
 
     def start(self) -> Planner:
         args = self.arguments()
-        env = {**os.environ, "HANDOVER_LOG_LEVEL": "info", "HANDOVER_COMPUTE_WORKERS": "1"}
+        # A long grace: the tests check that a stop answers the queries in flight, on machines however loaded.
+        env = {
+            **os.environ,
+            "HANDOVER_LOG_LEVEL": "info",
+            "HANDOVER_COMPUTE_WORKERS": "1",
+            "HANDOVER_SHUTDOWN_GRACE_S": "30",
+        }
         with self.log.open("wb") as log:  # the child writes to its own copy of the file
             self.process = subprocess.Popen([HANDOVER, *args], env=env, stdout=log, stderr=subprocess.STDOUT)
         return self

@@ -15,6 +15,7 @@ import pytest
 
 from clients.http import AsyncHandoverClient, HandoverClient, Retry, ServiceError
 from clients.retry import retry_after
+from service.runtime.settings import Settings
 from service.wire import EvaluateRequest, ObjectSpec, PlanRequest, PlanResponse
 from tests.live import TINY_PLAN, LiveServer, loopback_socket
 
@@ -24,7 +25,8 @@ FAST_RETRY = Retry(retries=3, backoff_s=0.05)
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[LiveServer]:
-    with LiveServer() as live:
+    """A server whose queue holds the concurrent tests' requests (shedding is tested in tests/runtime)."""
+    with LiveServer(Settings(compute={"max_queue": 32})) as live:
         yield live
 
 
