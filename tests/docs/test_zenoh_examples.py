@@ -48,7 +48,7 @@ def test_the_serve_commands_are_the_tests_planner():
 
 def test_the_robot_commands_run(planner):
     planners, dry_run = commands(blocks(ROBOT, "bash")[0])
-    assert re.fullmatch(r"[0-9a-f]{32}\n", run(planners, planner))
+    assert re.fullmatch(r"[0-9a-f]{1,32}\n", run(planners, planner))  # a zenoh id: hex, leading zeros dropped
     for command in (dry_run, README_ZENOH[1]):
         publications = json.loads(run(command, planner))
         assert [p["key"] for p in publications] == KEYS
