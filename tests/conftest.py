@@ -1,9 +1,19 @@
-"""Shared fixtures: the default arms (built once per session) and seeded random configurations."""
+"""Shared fixtures: the default arms (built once per session), seeded random configurations, and one torch thread."""
 
 import pytest
 import torch
 
 from kinematics import HumanArm, PR2Arm
+
+
+@pytest.fixture()
+def one_torch_thread():
+    """One intra-op thread, as each worker of a 2-core server has: two threads that wait for a core busy with
+    other work spin, and slow small operations tenfold."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="session")

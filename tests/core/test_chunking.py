@@ -38,14 +38,7 @@ REQUESTS: list[dict[str, Any]] = [
 CHUNKS = (1, 1000)  # one pose, goal or grasp a batch; a few
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One intra-op thread, as each worker of a 2-core server has: two threads that wait for a core busy with
-    other work spin, and slow small operations tenfold."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def solve_person_float64(problem, world_T_object, object_T_palm):

@@ -21,14 +21,7 @@ TOOL = {"position": {"x": 0.063, "y": 0.0, "z": 0.065}, "orientation": {"x": -0.
 GOALS = ["shelf_right_upright", "table_front_upright", "rack_front_upside_down"] * 400  # 1,200 goals, ~1-3 s of IK
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """One intra-op thread, as each worker of a 2-core server has: two threads that wait for a core busy with
-    other work spin, and slow small operations tenfold."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def overshoot(job, budget_s: float, stage: str) -> float:
