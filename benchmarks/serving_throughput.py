@@ -23,16 +23,15 @@ import argparse
 import json
 import math
 import os
-import socket
 import statistics
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
-from clients.errors import ServiceError
+from common import free_port, threaded_load
+
 from clients.http import HandoverClient
 from clients.retry import Retry
 from service.wire import PlanRequest
@@ -45,12 +44,6 @@ SMALL = PlanRequest.model_validate(
         "top_k": 1,
     }
 )
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -82,51 +75,18 @@ def command_line(pid: int) -> str:
         return ""
 
 
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, max(0, round(q * len(ordered)) - 1))]
-
-
 def load(url: str, requests: int, concurrency: int) -> dict[str, Any]:
     """The load generator: `requests` plans from `concurrency` threads, each with its own client."""
-    seconds: list[float] = []
     computed: list[float] = []  # the planner's own time, `timings_s.total`
-    failures: dict[str, int] = {}
-    lock = threading.Lock()
-    remaining = iter(range(requests))
+    local = threading.local()
 
-    def worker() -> None:
-        with HandoverClient(url, timeout_s=120, retry=Retry(retries=0)) as client:
-            while True:
-                with lock:
-                    if next(remaining, None) is None:
-                        return
-                start = time.perf_counter()
-                try:
-                    computed.append(client.plan(SMALL).timings_s["total"])
-                except ServiceError as error:
-                    with lock:
-                        failures[str(error.status_code)] = failures.get(str(error.status_code), 0) + 1
-                with lock:
-                    seconds.append(time.perf_counter() - start)
+    def plan() -> None:
+        if not hasattr(local, "client"):
+            local.client = HandoverClient(url, timeout_s=120, retry=Retry(retries=0))
+        computed.append(local.client.plan(SMALL).timings_s["total"])
 
-    threads = [threading.Thread(target=worker) for _ in range(concurrency)]
-    start = time.perf_counter()
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    wall = time.perf_counter() - start
-    return {
-        "requests": requests,
-        "concurrency": concurrency,
-        "failures": failures,
-        "wall_s": wall,
-        "plans_per_s": requests / wall,
-        "p50_ms": 1e3 * statistics.median(seconds),
-        "p90_ms": 1e3 * percentile(seconds, 0.9),
-        "planner_p50_ms": 1e3 * statistics.median(computed) if computed else None,
-    }
+    result = threaded_load(plan, requests, concurrency)
+    return {**result, "planner_p50_ms": 1e3 * statistics.median(computed) if computed else None}
 
 
 def serve(workers: int, requests: int, concurrency: int, torch_threads: int | None, log: Path | None) -> dict[str, Any]:

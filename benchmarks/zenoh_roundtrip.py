@@ -16,7 +16,6 @@ import argparse
 import json
 import os
 import platform
-import socket
 import statistics
 import subprocess
 import sys
@@ -24,27 +23,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from common import TINY, free_port
+
 from clients.http import HandoverClient, Retry
 from clients.zenoh import Retry as ZenohRetry
 from clients.zenoh import ZenohClient
 from service.wire import PlanRequest, PlanResponse
-
-TINY = PlanRequest.model_validate(
-    {
-        "object": "mug",
-        "goals": ["shelf_right_upright"],
-        "region": {"counts": [1, 1, 2], "orientations": 4},
-        "human_resolution": {"metres": 0.05, "radians": 1.0},
-        "robot_resolution": {"metres": 0.05, "radians": 1.0},
-        "top_k": 1,
-    }
-)
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM, socket.IPPROTO_TCP) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def percentiles(seconds: list[float]) -> dict[str, float]:

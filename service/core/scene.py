@@ -7,7 +7,7 @@ moved and turned (`x`, `y`, `heading`). The shoulder frame is the human arm's ba
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import lru_cache
 
 import torch
 
@@ -26,6 +26,18 @@ def planar_transform(x: float, y: float, heading: float, z: float = 0.0) -> torc
     )
 
 
+# The arms are immutable once built and cost tens of milliseconds to build (URDF text, pytorch-kinematics chains):
+# every problem with the same person or torso shares one. Bounded, for requests that vary the stature.
+@lru_cache(maxsize=32)
+def human_arm(stature: float, side: str) -> HumanArm:
+    return HumanArm(stature=stature, side=side)
+
+
+@lru_cache(maxsize=32)
+def pr2_arm(torso: float) -> PR2Arm:
+    return PR2Arm(torso=torso)
+
+
 @dataclass(frozen=True)
 class Person:
     """A person standing at (x, y) in `world`, facing `heading` (radians from +x), using one arm."""
@@ -36,9 +48,9 @@ class Person:
     y: float
     heading: float
 
-    @cached_property
+    @property
     def arm(self) -> HumanArm:
-        return HumanArm(stature=self.stature, side=self.side)
+        return human_arm(self.stature, self.side)
 
     @property
     def world_T_person(self) -> torch.Tensor:
@@ -64,9 +76,9 @@ class RobotPlacement:
     heading: float
     torso: float
 
-    @cached_property
+    @property
     def arm(self) -> PR2Arm:
-        return PR2Arm(torso=self.torso)
+        return pr2_arm(self.torso)
 
     @property
     def world_T_base(self) -> torch.Tensor:

@@ -1,5 +1,5 @@
 """Request bodies, as every transport decodes them: bounded in size before they are read in full, and parsed
-and validated off the event loop (and off zenoh's callback threads)."""
+and validated off the event loop (and off zenoh's callback threads) unless they are small."""
 
 from __future__ import annotations
 
@@ -13,6 +13,9 @@ from service.runtime.replies import parse_body
 from service.runtime.settings import LimitSettings, Settings
 
 M = TypeVar("M", bound=BaseModel)
+# Bodies up to this size are decoded on the caller's thread: a few kB parse in tens of microseconds, less than the
+# hand-over to a worker thread costs; larger ones would hold the event loop for milliseconds.
+INLINE_BYTES = 16 * 1024
 
 
 def body_too_large(limits: LimitSettings) -> LimitError:
@@ -29,5 +32,8 @@ def check_body_size(size: int, limits: LimitSettings) -> None:
 
 
 async def decode(model: type[M], payload: bytes) -> M:
-    """`model` from a JSON body on a worker thread (InvalidRequestError as `parse_body` gives it)."""
+    """`model` from a JSON body, on a worker thread if it is larger than `INLINE_BYTES` (InvalidRequestError as
+    `parse_body` gives it)."""
+    if len(payload) <= INLINE_BYTES:
+        return parse_body(model, payload)
     return await anyio.to_thread.run_sync(parse_body, model, payload)

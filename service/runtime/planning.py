@@ -3,6 +3,8 @@ compute pool, the CLI and the studies directly)."""
 
 from __future__ import annotations
 
+import time
+
 from service.core import planner
 from service.core.planner import Search
 from service.core.problem import Problem
@@ -13,10 +15,18 @@ from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanRes
 
 
 def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanResponse:
-    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeoutError is raised."""
+    """Plan a request; `deadline` is a `time.perf_counter()` value past which PlanningTimeoutError is raised.
+
+    The response's `timings_s` has the planner's phases, `setup` (the problem built from the request) and
+    `total`, the time from the request to its response in this process (phases, set-up and the glue between).
+    """
+    start = time.perf_counter()
     problem = build_problem(request)
+    setup = time.perf_counter() - start
     scored, selection = planner.plan(problem, region(request.region), request.metric, request.top_k, deadline)
-    return plan_response(problem, scored, selection)
+    response = plan_response(problem, scored, selection)
+    phases = {name: seconds for name, seconds in selection.timings.items() if name != "total"}
+    return response.model_copy(update={"timings_s": {"setup": setup, **phases, "total": time.perf_counter() - start}})
 
 
 def run_evaluate(request: EvaluateRequest, *, deadline: float | None = None) -> EvaluateResponse:

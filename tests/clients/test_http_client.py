@@ -195,6 +195,13 @@ def test_a_shedding_planners_retry_after_is_honoured_then_its_answer_taken():
     transport = httpx.MockTransport(planner)
     with HandoverClient("http://planner", retry=Retry(retries=3, backoff_s=5.0), transport=transport) as client:
         assert client.objects() == []
-    assert len(times) == 3 and 0.3 <= times[1] - times[0] < 2.0 and times[2] - times[1] < 2.0
+    assert len(times) == 3 and 0.3 <= times[1] - times[0] < 2.0 and times[2] - times[1] < 2.0  # 0.3 s plus jitter
     assert retry_after("Wed, 21 Oct 2015 07:28:00 GMT") == 0.0 and retry_after("soon") is None
     assert retry_after(None) is None and retry_after("2.5") == 2.5
+
+
+def test_a_retry_after_is_waited_in_full_and_spread_by_the_jitter():
+    """Clients refused together come back spread over [Retry-After, (1 + jitter) Retry-After], never sooner."""
+    waits = [Retry(jitter=0.5).delay(0, 2.0) for _ in range(200)]
+    assert min(waits) >= 2.0 and max(waits) <= 3.0 and max(waits) - min(waits) > 0.5
+    assert Retry(jitter=0.0).delay(0, 2.0) == 2.0 and Retry(max_retry_after_s=1.0, jitter=0.0).delay(0, 9.0) == 1.0

@@ -196,8 +196,8 @@ def broken(request: Any, deadline: float | None = None) -> Any:
 
 
 def slow_evaluate(request: EvaluateRequest, deadline: float | None = None) -> EvaluateResponse:
-    """An evaluation that holds its worker for 1.3 s, past a 1 s budget (not past the budget and the pool's 1 s
-    cancel grace, after which a job that does not stop loses its worker)."""
+    """An evaluation that holds its worker for 1.3 s, past a 1 s budget (the test gives the pool a cancel grace
+    long enough that the job is not killed for it, however loaded the machine)."""
     time.sleep(1.3)
     return planning.run_evaluate(request)
 
@@ -282,7 +282,8 @@ def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     request = {"object": "mug", "human_resolution": TINY_PLAN["human_resolution"]}
     monkeypatch.setattr(runtime_service, "run_evaluate", slow_evaluate)
-    with LiveServer(Settings(compute={"workers": 1, "plan_time_budget_s": 1.0})) as live:
+    compute = {"workers": 1, "plan_time_budget_s": 1.0, "cancel_grace_s": 30.0}
+    with LiveServer(Settings(compute=compute)) as live:
 
         def post(results: list[httpx.Response]) -> None:
             with httpx.Client(base_url=live.url, timeout=30) as own:
