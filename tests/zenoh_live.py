@@ -45,7 +45,8 @@ def endpoint(port: int) -> str:
 
 class Planner:
     """`handover serve --zenoh` in a child process, listening on loopback (zenoh on `zenoh_port`, HTTP on
-    `http_port`; free ports by default), with multicast scouting off (the service's default)."""
+    `http_port`; free ports by default), with multicast scouting off (the service's default); `env` adds to or
+    overrides its settings (`HANDOVER_*`)."""
 
     def __init__(
         self,
@@ -53,8 +54,9 @@ class Planner:
         http_port: int | None = None,
         mode: str = "peer",
         connect: list[str] | None = None,
+        env: dict[str, str] | None = None,
     ):
-        self.mode, self.connect = mode, connect or []
+        self.mode, self.connect, self.env = mode, connect or [], env or {}
         self.zenoh_port = zenoh_port or free_port()
         self.http_port = http_port or free_port()
         self.endpoint = endpoint(self.zenoh_port)
@@ -76,6 +78,7 @@ class Planner:
             "HANDOVER_LOG_LEVEL": "info",
             "HANDOVER_COMPUTE_WORKERS": "1",
             "HANDOVER_SHUTDOWN_GRACE_S": "30",
+            **self.env,
         }
         with self.log.open("wb") as log:  # the child writes to its own copy of the file
             self.process = subprocess.Popen([HANDOVER, *args], env=env, stdout=log, stderr=subprocess.STDOUT)
@@ -114,8 +117,10 @@ class Planner:
 def robot(scenario: str, *args: Any, timeout_s: float = 90.0) -> Any:
     """Run a scenario of `tests.zenoh_robot` in a fresh interpreter; its JSON result. Asserts that it exits with
     0 within `timeout_s`."""
-    command = [sys.executable, "-m", "tests.zenoh_robot", scenario, json.dumps(args)]
-    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+    command = [sys.executable, "-m", "tests.zenoh_robot", scenario, "-"]  # the arguments on stdin: any size
+    result = subprocess.run(
+        command, input=json.dumps(args), cwd=ROOT, capture_output=True, text=True, timeout=timeout_s
+    )
     assert result.returncode == 0, result.stderr
     return json.loads(result.stdout.splitlines()[-1])
 

@@ -1,6 +1,6 @@
 """Robot-side scenarios of the zenoh tests, each run in its own interpreter by `tests.zenoh_live`:
 
-    python -m tests.zenoh_robot SCENARIO '[ARGS as JSON]'
+    python -m tests.zenoh_robot SCENARIO '[ARGS as JSON]'    (or - to read them from stdin)
 
 Each opens a `ZenohClient` (a peer connecting to the planners' endpoints), prints its result as one JSON line
 last, and closes the client before it returns.
@@ -23,8 +23,8 @@ import zenoh
 from clients.executor import Keys, arm_model
 from clients.messages import JointState
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
-from service.wire import EvaluateRequest, PlanRequest, PlanResponse
-from service.wire.zenoh import PLAN_KEY, PR2_URDF_KEY, session_config, status_of
+from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.wire.zenoh import EVALUATE_KEY, PLAN_KEY, PLANS, PR2_URDF_KEY, request_key, session_config, status_of
 from tests.zenoh_live import endpoint, free_port
 
 QUICK_RETRY = Retry(retries=100, backoff_s=0.05, max_backoff_s=0.5)
@@ -70,10 +70,61 @@ def round_trip(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
         }
 
 
-def raw_queries(endpoints: list[str], payloads: list[str]) -> list[dict[str, Any]]:
-    """Each payload (text, sent as is) to `handover/v1/plan`, in turn."""
+def raw_queries(endpoints: list[str], payloads: list[list[str]]) -> list[dict[str, Any]]:
+    """Each payload ([operation, its bytes in hex], sent as they are) to `handover/v1/plan` or
+    `handover/v1/evaluate`, in turn."""
+    keys = {"plan": (PLAN_KEY, PlanResponse), "evaluate": (EVALUATE_KEY, EvaluateResponse)}
     with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
-        return [outcome(lambda p=p: client.query(PLAN_KEY, p.encode(), PlanResponse)) for p in payloads]
+        return [outcome(lambda key=keys[op], p=p: client.query(key[0], bytes.fromhex(p), key[1])) for op, p in payloads]
+
+
+def relay(endpoints: list[str]) -> dict[str, int]:
+    """Each line of stdin ([operation, payload bytes in hex]) as a query, its answer (as `raw_queries` gives it)
+    as a line of stdout, until stdin closes: how many it relayed."""
+    keys = {"plan": (PLAN_KEY, PlanResponse), "evaluate": (EVALUATE_KEY, EvaluateResponse)}
+    count = 0
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        for line in sys.stdin:
+            operation, text = json.loads(line)
+            key, model = keys[operation]
+            payload = bytes.fromhex(text)
+            answer = outcome(lambda k=key, p=payload, m=model: client.query(k, p, m))
+            print(json.dumps(answer), flush=True)
+            count += 1
+    return {"relayed": count}
+
+
+def raw_published(endpoints: list[str], payloads: list[str]) -> list[dict[str, Any]]:
+    """Each payload (bytes in hex) published as a plan request of robot `raw`, in turn: the answer on its plan
+    key, read as `outcome` reads an answer."""
+    with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
+        answers: list[zenoh.Sample] = []
+        arrived = threading.Semaphore(0)
+
+        def on_plan(sample: zenoh.Sample) -> None:
+            answers.append(sample)
+            arrived.release()
+
+        subscriber = client.session.declare_subscriber(f"{PLANS}/raw/*", on_plan)
+        results = []
+        try:
+            for number, payload in enumerate(payloads):
+                publisher = client.session.declare_publisher(request_key("raw", str(number)))
+                deadline = time.monotonic() + 30
+                while not publisher.matching_status.matching:  # a planner subscribes
+                    assert time.monotonic() < deadline, "no planner subscribed"
+                    time.sleep(0.05)
+                publisher.put(bytes.fromhex(payload))
+                publisher.undeclare()
+                assert arrived.acquire(timeout=60), "no answer"
+                sample = answers.pop()
+                status, body = status_of(sample.encoding), sample.payload.to_bytes()
+                results.append(
+                    {"ok": json.loads(body)} if status == 200 else {"status": status, "body": json.loads(body)}
+                )
+        finally:
+            subscriber.undeclare()
+        return results
 
 
 def oversized(endpoints: list[str], size: int, plan: dict[str, Any]) -> dict[str, Any]:
@@ -230,6 +281,8 @@ SCENARIOS: dict[str, Callable[..., Any]] = {
     for f in (
         round_trip,
         raw_queries,
+        raw_published,
+        relay,
         oversized,
         spread,
         pubsub,
@@ -243,4 +296,5 @@ SCENARIOS: dict[str, Callable[..., Any]] = {
 }
 
 if __name__ == "__main__":
-    print(json.dumps(SCENARIOS[sys.argv[1]](*json.loads(sys.argv[2]))), flush=True)
+    arguments = json.loads(sys.stdin.read() if sys.argv[2] == "-" else sys.argv[2])
+    print(json.dumps(SCENARIOS[sys.argv[1]](*arguments)), flush=True)

@@ -17,7 +17,7 @@ from importlib.metadata import version
 from typing import Annotated, Any
 
 import uvicorn
-from fastapi import FastAPI, Query, Request, Response
+from fastapi import FastAPI, Path, Query, Request, Response
 from pydantic import BaseModel
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -45,6 +45,15 @@ from service.wire import (
 
 VERSION = version("handover-planner")
 XML: dict[int | str, dict[str, Any]] = {200: {"content": {"application/xml": {}}, "description": "The URDF."}}
+PROMETHEUS: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"text/plain": {}}, "description": "Prometheus text format (OpenMetrics on request)."}
+}
+TAGS = [
+    {"name": "planning", "description": "Plan a handover, or evaluate one candidate in full."},
+    {"name": "objects", "description": "The built-in objects, their grasp regions and goals."},
+    {"name": "models", "description": "The URDFs of the person's arm and of the PR2's arm the planner uses."},
+    {"name": "operations", "description": "Liveness, load and metrics."},
+]
 logger = logging.getLogger("service.http")
 PERSON, ROBOT = PersonSpec(), RobotSpec()  # the defaults of the URDF routes' parameters
 
@@ -144,6 +153,9 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         version=VERSION,
         description="Robot-to-human handover planning that minimises the person's expected ergonomic cost.",
         lifespan=lifespan,
+        openapi_tags=TAGS,
+        responses=errors(500),  # every route: an internal error answers with the error body too
+        generate_unique_id_function=lambda route: route.name,  # operation ids are the routes' names
     )
     app.state.settings = settings
     app.state.metrics = http_metrics
@@ -157,6 +169,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         response_model=PlanResponse,
         responses=errors(413, 422, 503, 504),
         openapi_extra=json_request(PlanRequest),
+        tags=["planning"],
     )
     async def plan(request: Request) -> Response:
         """Rank every candidate (robot grasp x handover pose) and return the best the PR2 reaches."""
@@ -170,6 +183,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         response_model=EvaluateResponse,
         responses=errors(413, 422, 503, 504),
         openapi_extra=json_request(EvaluateRequest),
+        tags=["planning"],
     )
     async def evaluate(request: Request) -> Response:
         """Evaluate one candidate (object pose and robot grasp) in full detail."""
@@ -178,13 +192,13 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         text = await planning.evaluate_json(body, arrival, disconnected=request.is_disconnected)
         return Response(text, media_type="application/json")
 
-    @app.get("/v1/objects")
-    def objects() -> list[ObjectSummary]:
+    @app.get("/v1/objects", tags=["objects"])
+    def list_objects() -> list[ObjectSummary]:
         """The built-in objects: names, descriptions and goal names."""
         return object_summaries()
 
-    @app.get("/v1/objects/{name}", responses=errors(404))
-    def object_spec(name: str) -> ObjectSpec:
+    @app.get("/v1/objects/{name}", responses=errors(404, 422), tags=["objects"])
+    def get_object(name: Annotated[str, Path(description="A built-in object's name.")]) -> ObjectSpec:
         """A built-in object's full spec (geometry, TSRs in the dict form of the TSR library, goals)."""
         if name not in builtin_names():
             raise ApiError(
@@ -195,7 +209,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
             )
         return builtin_object(name)
 
-    @app.get("/v1/models/human.urdf", response_class=Response, responses={**XML, **errors(422)})
+    @app.get("/v1/models/human.urdf", response_class=Response, responses={**XML, **errors(422)}, tags=["models"])
     def human_urdf(
         stature: Annotated[float, query(PersonSpec, "stature")] = PERSON.stature,
         side: Annotated[Side, query(PersonSpec, "side")] = PERSON.side,
@@ -203,20 +217,20 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         """The URDF of the person's arm model."""
         return Response(models.human_urdf(PersonSpec(stature=stature, side=side)), media_type="application/xml")
 
-    @app.get("/v1/models/pr2.urdf", response_class=Response, responses={**XML, **errors(422)})
+    @app.get("/v1/models/pr2.urdf", response_class=Response, responses={**XML, **errors(422)}, tags=["models"])
     def pr2_urdf(
         torso: Annotated[float, query(RobotSpec, "torso")] = ROBOT.torso,
     ) -> Response:
         """The URDF of the PR2's right arm at a torso lift."""
         return Response(models.pr2_urdf(RobotSpec(torso=torso)), media_type="application/xml")
 
-    @app.get("/healthz")
+    @app.get("/healthz", tags=["operations"])
     async def healthz() -> HealthStatus:
         """Liveness and load: computations running and waiting for a worker."""
         running, waiting = planning.pool.stats()
         return HealthStatus(version=VERSION, workers=settings.compute.workers, running=running, waiting=waiting)
 
-    @app.get("/metrics", response_class=Response)
+    @app.get("/metrics", response_class=Response, responses=PROMETHEUS, tags=["operations"])
     async def metrics(request: Request) -> Response:
         """Prometheus metrics (text format; OpenMetrics if the Accept header asks for it)."""
         body, content_type = planning.telemetry.render(request.headers.get("accept"))

@@ -117,6 +117,10 @@ def _portable(error: BaseException) -> tuple[Any, ...]:
     return portable
 
 
+class WorkerError(Exception):
+    """An error of a worker that could not be rebuilt in this process as its own type (an internal error)."""
+
+
 class RemoteTracebackError(Exception):
     """The traceback of an error raised in a worker, as the `__cause__` of the error re-raised here."""
 
@@ -125,11 +129,17 @@ class RemoteTracebackError(Exception):
 
 
 def _rebuilt(portable: tuple[Any, ...]) -> BaseException:
+    """The worker's error, rebuilt here; an error whose type cannot be rebuilt without its constructor's
+    arguments (pydantic's ValidationError) becomes a WorkerError (500) carrying the worker's traceback."""
     kind, args, attributes, text = portable
-    error: BaseException = kind.__new__(kind)
-    error.args = args
-    error.__dict__.update(attributes)
-    error.__cause__ = RemoteTracebackError(f"\n\nin the worker process:\n{text}")
+    cause = RemoteTracebackError(f"\n\nin the worker process:\n{text}")
+    try:
+        error: BaseException = kind.__new__(kind)
+        error.args = args
+        error.__dict__.update(attributes)
+    except Exception:
+        error = WorkerError(f"{kind.__module__}.{kind.__qualname__} in the worker")
+    error.__cause__ = cause
     return error
 
 

@@ -6,12 +6,9 @@ for errors about no field (a timeout, an internal error). Statuses are HTTP's, a
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
-
-from pydantic import BaseModel, ValidationError
+from typing import Any
 
 from service.core.errors import PlanningError, PlanningTimeoutError
 from service.runtime.errors import (
@@ -27,7 +24,6 @@ from service.runtime.settings import Settings
 from service.wire import ErrorBody, ErrorDetail
 
 Location = Sequence[str | int]
-M = TypeVar("M", bound=BaseModel)
 
 
 @dataclass(frozen=True)
@@ -103,23 +99,6 @@ def validation_details(errors: Iterable[Mapping[str, Any]], body: Any) -> list[E
         if not shadowed(d) and d not in unique:
             unique.append(d)
     return unique
-
-
-def parse_body(model: type[M], payload: bytes) -> M:
-    """A request model from raw JSON bytes, decoded as the HTTP adapter decodes a body; InvalidRequestError if not."""
-    try:
-        body = json.loads(payload)
-    except json.JSONDecodeError as error:
-        invalid = {"type": "json_invalid", "loc": ("body", error.pos), "msg": "JSON decode error"}
-        raise InvalidRequestError(validation_details([{**invalid, "ctx": {"error": error.msg}}], None)) from error
-    except UnicodeDecodeError as error:
-        invalid = {"type": "json_invalid", "loc": ("body", error.start), "msg": "not UTF-8"}
-        raise InvalidRequestError(validation_details([invalid], None)) from error
-    try:
-        return model.model_validate(body)
-    except ValidationError as error:
-        errors = [{**e, "loc": ("body", *e["loc"])} for e in error.errors()]
-        raise InvalidRequestError(validation_details(errors, body)) from error
 
 
 def error_reply(error: Exception, settings: Settings) -> ErrorReply | None:

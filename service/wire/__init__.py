@@ -5,7 +5,7 @@ Poses have the shape of `geometry_msgs/Pose`; transforms inside TSRs are 4x4 row
 library. Every model refuses unknown fields. Every default and bound of a request is declared here, once.
 """
 
-from service.wire.geometry import FiniteFloat, Pose, Quaternion, Strict, TSRSpec, Vector3
+from service.wire.geometry import FiniteFloat, PlannedPose, PlannedPosition, Pose, Quaternion, Strict, TSRSpec, Vector3
 from service.wire.objects import Box, Cylinder, Goal, ObjectSpec, ObjectSummary, Shape
 from service.wire.requests import (
     CostSpec,
@@ -57,6 +57,8 @@ __all__ = [
     "Plan",
     "PlanRequest",
     "PlanResponse",
+    "PlannedPose",
+    "PlannedPosition",
     "Pose",
     "ProblemSpec",
     "Quaternion",

@@ -10,11 +10,21 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 RIGID_TOLERANCE = 1e-6
 UNIT_QUATERNION_TOLERANCE = 1e-3
+# The workspace: every position, translation and TSR bound on the wire lies within this many metres of its frame's
+# origin (a room around the person and the robot; objects and grasps are centimetres in their own frames). Bounded
+# so that no finite number overflows downstream (squares, grid counts, IK).
+WORKSPACE_M = 10.0
+FULL_TURN = 2 * math.pi
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
-Row4 = Annotated[list[FiniteFloat], Field(min_length=4, max_length=4)]
+Coordinate = Annotated[float, Field(ge=-WORKSPACE_M, le=WORKSPACE_M, allow_inf_nan=False)]
+Angle = Annotated[float, Field(ge=-FULL_TURN, le=FULL_TURN, allow_inf_nan=False)]
+QuaternionPart = Annotated[
+    float, Field(ge=-1 - UNIT_QUATERNION_TOLERANCE, le=1 + UNIT_QUATERNION_TOLERANCE, allow_inf_nan=False)
+]
+Row4 = Annotated[list[Coordinate], Field(min_length=4, max_length=4)]
 Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
-Bound = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+Bound = Annotated[list[Coordinate], Field(min_length=2, max_length=2)]
 
 
 class Strict(BaseModel):
@@ -22,18 +32,22 @@ class Strict(BaseModel):
 
 
 class Vector3(Strict):
-    x: FiniteFloat
-    y: FiniteFloat
-    z: FiniteFloat
+    """A position or size, metres (within 10 m of the frame's origin)."""
+
+    model_config = ConfigDict(from_attributes=True)  # a `PlannedPosition` is read and checked, as in `Pose`
+
+    x: Coordinate
+    y: Coordinate
+    z: Coordinate
 
 
 class Quaternion(Strict):
     """A unit quaternion {x, y, z, w}; a norm off by more than 1e-3 is refused, not normalised."""
 
-    x: FiniteFloat
-    y: FiniteFloat
-    z: FiniteFloat
-    w: FiniteFloat
+    x: QuaternionPart
+    y: QuaternionPart
+    z: QuaternionPart
+    w: QuaternionPart
 
     @model_validator(mode="after")
     def _unit(self) -> Quaternion:
@@ -44,10 +58,31 @@ class Quaternion(Strict):
 
 
 class Pose(Strict):
-    """`geometry_msgs/Pose`: the pose of a frame in a parent frame."""
+    """`geometry_msgs/Pose`: the pose of a frame in a parent frame, within the workspace. A `PlannedPose` of an
+    answer is taken too (its fields are read and checked), so that a plan's poses go back into a request."""
 
-    position: Vector3
-    orientation: Quaternion = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+    model_config = ConfigDict(from_attributes=True)
+
+    position: Annotated[Vector3, Field(description="The frame's origin in the parent frame, metres.")]
+    orientation: Annotated[Quaternion, Field(description="The frame's orientation, a unit quaternion.")] = Quaternion(
+        x=0.0, y=0.0, z=0.0, w=1.0
+    )
+
+
+class PlannedPosition(Strict):
+    """A position the planner computed, metres: finite, not bounded to the workspace."""
+
+    x: FiniteFloat
+    y: FiniteFloat
+    z: FiniteFloat
+
+
+class PlannedPose(Strict):
+    """`geometry_msgs/Pose` of an answer: the planner's poses are finite, not bounded to the workspace (a
+    handover in front of a person at its edge, the PR2's gripper on an object there, lie beyond it)."""
+
+    position: PlannedPosition
+    orientation: Quaternion
 
 
 def check_rigid(matrix: list[list[float]]) -> list[list[float]]:
@@ -72,12 +107,20 @@ class TSRSpec(Strict):
     Bw rows: x, y, z (metres), roll, pitch, yaw (radians); columns: min, max.
     """
 
-    name: str = ""
-    T0_w: Matrix4
-    Tw_e: Matrix4
-    Bw: Annotated[list[Bound], Field(min_length=6, max_length=6)]
-    manipindex: int = -1
-    bodyandlink: str = "NULL"
+    name: Annotated[str, Field(max_length=128, description="The grasp's name, unique within its list.")] = ""
+    T0_w: Annotated[Matrix4, Field(description="The TSR frame in the object frame, a 4x4 rigid transform (m).")]
+    Tw_e: Annotated[Matrix4, Field(description="The grasp frame in the TSR frame at zero offset (4x4, m).")]
+    Bw: Annotated[
+        list[Bound],
+        Field(
+            min_length=6,
+            max_length=6,
+            description="Bounds [min, max] of x, y, z (metres, within 10 m) and roll, pitch, yaw (radians, "
+            "within [-2 pi, 2 pi], spanning at most a full turn).",
+        ),
+    ]
+    manipindex: Annotated[int, Field(ge=-1, le=1024, description="The TSR library's manipulator index.")] = -1
+    bodyandlink: Annotated[str, Field(max_length=256, description="The TSR library's body and link.")] = "NULL"
 
     @field_validator("T0_w", "Tw_e")
     @classmethod
@@ -92,6 +135,8 @@ class TSRSpec(Strict):
             if low > high:
                 raise ValueError(f"row {row}: min {low} is above max {high}")
         for row, (low, high) in zip(names[3:], value[3:], strict=True):
-            if high - low > 2 * math.pi + 1e-9:
+            if min(low, high) < -FULL_TURN or max(low, high) > FULL_TURN:
+                raise ValueError(f"row {row}: [{low}, {high}] leaves [-2 pi, 2 pi] radians")
+            if high - low > FULL_TURN + 1e-9:
                 raise ValueError(f"row {row}: [{low}, {high}] spans more than a full turn")
         return value

@@ -8,30 +8,37 @@ from pydantic import Field, field_validator, model_validator
 
 from service.wire.geometry import Pose, Strict, TSRSpec, Vector3
 
+OBJECT_EXTENT_M = 2.0  # the largest dimension of a shape of an object one hands over, metres
+Extent = Annotated[float, Field(gt=0, le=OBJECT_EXTENT_M, allow_inf_nan=False)]
+Name = Annotated[str, Field(min_length=1, max_length=128)]
+Description = Annotated[str, Field(max_length=2000)]
+
 
 class Cylinder(Strict):
     """A cylinder of the object's geometry, its axis along z of `pose` (in the object frame), centred there."""
 
     type: Literal["cylinder"] = "cylinder"
-    name: str = ""
-    radius: Annotated[float, Field(gt=0, allow_inf_nan=False)]
-    height: Annotated[float, Field(gt=0, allow_inf_nan=False)]
-    pose: Pose
+    name: Annotated[str, Field(max_length=128)] = ""
+    radius: Annotated[Extent, Field(description="Radius, metres (at most 2).")]
+    height: Annotated[Extent, Field(description="Height along the axis, metres (at most 2).")]
+    pose: Annotated[Pose, Field(description="The cylinder's centre and axis (z) in the object frame.")]
 
 
 class Box(Strict):
     """A box of the object's geometry, centred at `pose` (in the object frame)."""
 
     type: Literal["box"] = "box"
-    name: str = ""
-    size: Vector3
-    pose: Pose
+    name: Annotated[str, Field(max_length=128)] = ""
+    size: Annotated[Vector3, Field(description="Side lengths along x, y, z of `pose`, metres (0 to 2).")]
+    pose: Annotated[Pose, Field(description="The box's centre and axes in the object frame.")]
 
     @field_validator("size")
     @classmethod
     def _positive(cls, value: Vector3) -> Vector3:
         if min(value.x, value.y, value.z) <= 0:
             raise ValueError("box sides must be positive")
+        if max(value.x, value.y, value.z) > OBJECT_EXTENT_M:
+            raise ValueError(f"box sides must be at most {OBJECT_EXTENT_M} m")
         return value
 
 
@@ -41,9 +48,9 @@ Shape = Annotated[Cylinder | Box, Field(discriminator="type")]
 class Goal(Strict):
     """A named goal: the pose `world_T_object` where the person puts the object."""
 
-    name: Annotated[str, Field(min_length=1)]
-    description: str = ""
-    pose: Pose
+    name: Annotated[Name, Field(description="The goal's name, unique within the object.")]
+    description: Description = ""
+    pose: Annotated[Pose, Field(description="`world_T_object` at the goal.")]
 
 
 class ObjectSpec(Strict):
@@ -54,13 +61,19 @@ class ObjectSpec(Strict):
     The object frame is at the centre of the base, z along the axis of symmetry.
     """
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[a-z0-9_\-]+$")]
-    description: str = ""
-    shapes: Annotated[list[Shape], Field(min_length=1)]
-    human_grasps: Annotated[list[TSRSpec], Field(min_length=1)]
-    robot_grasps: Annotated[list[TSRSpec], Field(min_length=1)]
-    goals: list[Goal] = Field(default_factory=list)
-    user_study_goals: list[Goal] = Field(default_factory=list)
+    name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z0-9_\-]+$")]
+    description: Description = ""
+    shapes: Annotated[list[Shape], Field(min_length=1, max_length=64, description="The object's geometry.")]
+    human_grasps: Annotated[
+        list[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the person's palm frame.")
+    ]
+    robot_grasps: Annotated[
+        list[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the PR2's r_gripper_tool_frame.")
+    ]
+    goals: Annotated[list[Goal], Field(max_length=1000, description="Named goals.")] = Field(default_factory=list)
+    user_study_goals: Annotated[list[Goal], Field(max_length=1000, description="The user study's goals.")] = Field(
+        default_factory=list
+    )
 
     @model_validator(mode="after")
     def _unique_names(self) -> ObjectSpec:

@@ -6,14 +6,15 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
-from service.wire.geometry import FiniteFloat, Pose, Strict
+from service.wire.geometry import Angle, Coordinate, Pose, Strict
 from service.wire.objects import ObjectSpec
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Joints7 = Annotated[list[FiniteFloat], Field(min_length=7, max_length=7)]
+MAX_COST = 1000.0  # cost parameters (weights, penalties, thresholds) stay below this: no cost overflows
+MAX_SEED = 2**64 - 1  # a seed is a 64-bit unsigned integer (torch's generator takes no more)
+Joints7 = Annotated[list[Angle], Field(min_length=7, max_length=7)]
+CostValue = Annotated[float, Field(ge=0, le=MAX_COST, allow_inf_nan=False)]
 Metric = Literal["expected", "average", "feasibility"]
 Side = Literal["right", "left"]
 AxisCount = Annotated[int, Field(ge=1, le=50)]
@@ -26,17 +27,17 @@ class PersonSpec(Strict):
         float, Field(ge=0.5, le=2.5, allow_inf_nan=False, description="The person's stature, metres.")
     ] = 1.75
     side: Annotated[Side, Field(description="The arm the person takes the object with.")] = "right"
-    x: FiniteFloat = 0.0
-    y: FiniteFloat = 0.0
-    heading: FiniteFloat = 0.0
+    x: Annotated[Coordinate, Field(description="Where the person stands in `world`: x, metres.")] = 0.0
+    y: Annotated[Coordinate, Field(description="Where the person stands in `world`: y, metres.")] = 0.0
+    heading: Annotated[Angle, Field(description="The way the person faces, radians from +x of `world`.")] = 0.0
 
 
 class RobotSpec(Strict):
     """The PR2's base in `world` (default across from the person, facing them) and its torso lift (m)."""
 
-    x: FiniteFloat = 1.0
-    y: FiniteFloat = 0.0
-    heading: FiniteFloat = math.pi
+    x: Annotated[Coordinate, Field(description="The PR2's base in `world`: x, metres.")] = 1.0
+    y: Annotated[Coordinate, Field(description="The PR2's base in `world`: y, metres.")] = 0.0
+    heading: Annotated[Angle, Field(description="The way the PR2 faces, radians from +x of `world`.")] = math.pi
     torso: Annotated[float, Field(ge=0.0, le=0.33, allow_inf_nan=False, description="PR2 torso lift, metres.")] = 0.2
 
 
@@ -53,16 +54,26 @@ class RegionSpec(Strict):
 class Resolution(Strict):
     """Largest grid spacing over a TSR's bounds: metres for x y z, radians for roll pitch yaw."""
 
-    metres: Annotated[Positive, Field(description="Grid spacing of x, y, z, metres.")] = 0.02
-    radians: Annotated[Positive, Field(description="Grid spacing of roll, pitch, yaw, radians.")] = math.pi / 8
+    metres: Annotated[
+        float, Field(ge=1e-3, le=10.0, allow_inf_nan=False, description="Grid spacing of x, y, z, metres.")
+    ] = 0.02
+    radians: Annotated[
+        float,
+        Field(ge=1e-3, le=2 * math.pi, allow_inf_nan=False, description="Grid spacing of roll, pitch, yaw, radians."),
+    ] = math.pi / 8
 
 
 class WeightedDistanceCost(Strict):
     """`sqrt(sum w (q - q*)^2)`; `rest` (radians) and `weights` default to the person's arm model."""
 
     type: Literal["weighted_distance"] = "weighted_distance"
-    rest: Joints7 | None = None
-    weights: Annotated[list[NonNegative], Field(min_length=7, max_length=7)] | None = None
+    rest: Annotated[
+        Joints7 | None, Field(description="The rest configuration q*, 7 joint angles in radians (within 2 pi).")
+    ] = None
+    weights: Annotated[
+        Annotated[list[CostValue], Field(min_length=7, max_length=7)] | None,
+        Field(description="The joints' weights w, 7 numbers from 0 to 1000, per radian squared."),
+    ] = None
 
 
 class RulaCost(Strict):
@@ -77,8 +88,8 @@ CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type"
 class CostThresholds(Strict):
     """Costs below `great` are great choices, from `great` to `bad` OK, above `bad` bad (the paper's Fig. 2)."""
 
-    great: NonNegative = 0.6
-    bad: NonNegative = 1.2
+    great: Annotated[CostValue, Field(description="Costs below this are great choices.")] = 0.6
+    bad: Annotated[CostValue, Field(description="Costs above this are bad choices.")] = 1.2
 
     @model_validator(mode="after")
     def _ordered(self) -> CostThresholds:
@@ -92,35 +103,74 @@ class ProblemSpec(Strict):
     that object or `world_T_object` poses; none, one or several alternatives), the person's model and the
     discretisation."""
 
-    object: Annotated[str, Field(min_length=1)] | ObjectSpec
-    goals: list[Annotated[str, Field(min_length=1)] | Pose] = Field(
-        default_factory=list, description="Goals of the object, alternatives."
-    )
+    object: Annotated[
+        Annotated[str, Field(min_length=1, max_length=64)] | ObjectSpec,
+        Field(description="A built-in object's name (GET /v1/objects), or a whole object."),
+    ]
+    goals: Annotated[
+        list[Annotated[str, Field(min_length=1, max_length=128)] | Pose],
+        Field(description="Goals of the object, alternatives: goal names of the object or `world_T_object` poses."),
+    ] = Field(default_factory=list)
     rationality: Annotated[
         float, Field(ge=0, le=1000, allow_inf_nan=False, description="The choice model's lambda.")
     ] = 10.0
-    regrasp_penalty: NonNegative = 3.0
-    cost: CostSpec = WeightedDistanceCost()
-    person: PersonSpec = PersonSpec()
-    robot: RobotSpec = RobotSpec()
+    regrasp_penalty: Annotated[
+        CostValue, Field(description="The cost of regrasping at the goal when no goal configuration is free.")
+    ] = 3.0
+    cost: Annotated[CostSpec, Field(description="The person's ergonomic cost of an arm configuration.")] = (
+        WeightedDistanceCost()
+    )
+    person: Annotated[PersonSpec, Field(description="The person's model and place.")] = PersonSpec()
+    robot: Annotated[RobotSpec, Field(description="The PR2's place and torso lift.")] = RobotSpec()
     human_resolution: Annotated[Resolution, Field(description="Human grasp grid spacing.")] = Resolution()
     robot_resolution: Annotated[Resolution, Field(description="Robot grasp grid spacing.")] = Resolution()
     swivel_samples: Annotated[int, Field(ge=1, le=256, description="Swivel samples of the human IK.")] = 16
-    clearance: NonNegative = 0.01
-    thresholds: CostThresholds = CostThresholds()
-    seed: Annotated[int, Field(description="Seed of the PR2 IK starts.")] = 0
+    clearance: Annotated[
+        float,
+        Field(ge=0, le=0.5, allow_inf_nan=False, description="Least gap between the hand and the gripper, metres."),
+    ] = 0.01
+    thresholds: Annotated[CostThresholds, Field(description="The great / OK / bad cost regions.")] = CostThresholds()
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED, description="Seed of the PR2 IK starts (64-bit unsigned).")] = 0
 
 
 class PlanRequest(ProblemSpec):
     """Rank every candidate (robot grasp x handover pose) by `metric` and return the `top_k` the PR2 reaches."""
 
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"object": "mug", "goals": ["shelf_right_upright"]},
+                {"object": "mug", "goals": ["shelf_right_upright"], "metric": "average", "top_k": 1},
+            ]
+        }
+    )
+
     metric: Annotated[Metric, Field(description="What to rank the candidates by.")] = "expected"
-    region: RegionSpec = RegionSpec()
+    region: Annotated[RegionSpec, Field(description="The handover poses searched.")] = RegionSpec()
     top_k: Annotated[int, Field(ge=1, le=100, description="Plans to return.")] = 5
 
 
 class EvaluateRequest(ProblemSpec):
     """Evaluate one candidate in full: the object at `world_T_object`, held by the PR2 at `object_T_tool`."""
 
-    world_T_object: Pose
-    object_T_tool: Pose
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {  # a candidate of the first example plan request
+                    "object": "mug",
+                    "goals": ["shelf_right_upright"],
+                    "world_T_object": {
+                        "position": {"x": 0.4025, "y": -0.42, "z": 1.085},
+                        "orientation": {"x": 0.0805, "y": 0.201, "z": -0.1346, "w": 0.967},
+                    },
+                    "object_T_tool": {
+                        "position": {"x": 0.063, "y": 0.0, "z": 0.065},
+                        "orientation": {"x": -0.1494, "y": 0.9888, "z": 0.0, "w": 0.0},
+                    },
+                }
+            ]
+        }
+    )
+
+    world_T_object: Annotated[Pose, Field(description="The object at the handover, in `world`.")]
+    object_T_tool: Annotated[Pose, Field(description="The PR2's r_gripper_tool_frame in the object frame.")]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from service.wire.geometry import Pose, Strict
+from service.wire.geometry import PlannedPose, Strict
 from service.wire.requests import CostThresholds
 
 
@@ -62,9 +62,9 @@ class Plan(Strict):
     rank: int
     robot_grasp: str
     robot_grasp_index: int | None
-    object_T_tool: Pose
-    world_T_object: Pose
-    world_T_tool: Pose
+    object_T_tool: PlannedPose
+    world_T_object: PlannedPose
+    world_T_tool: PlannedPose
     robot_joint_names: list[str]
     robot_q: list[float] | None
     scores: Scores

@@ -82,15 +82,15 @@ SLOW_PLAN = {**TINY_PLAN, "region": {"counts": [3, 3, 3], "orientations": 32}, "
 HUGE_REGION = {"counts": [50, 50, 50], "orientations": 4096}
 BAD = {
     "malformed JSON": ('{"object": "mug", ', 422, ["body"]),
-    "NaN": ('{"object": "mug", "goals": [{"position": {"x": NaN, "y": 0, "z": 1}}]}', 422, ["body", "goals", 0]),
+    "NaN": ('{"object": "mug", "goals": [{"position": {"x": NaN, "y": 0, "z": 1}}]}', 422, ["body"]),  # not JSON
     "unknown goal": (json.dumps({**TINY_PLAN, "goals": ["moon"]}), 422, ["body", "goals", 0]),
     "over a limit": (json.dumps({**TINY_PLAN, "region": HUGE_REGION}), 413, ["body"]),
 }
 
 
 def test_bad_payloads_get_the_http_error_bodies_and_the_next_query_succeeds(planner):
-    payloads = [payload for payload, _, _ in BAD.values()] + [json.dumps(TINY_PLAN)]
-    results = robot("raw_queries", [planner.endpoint], payloads)
+    payloads = [["plan", payload.encode().hex()] for payload, _, _ in BAD.values()]
+    results = robot("raw_queries", [planner.endpoint], [*payloads, ["plan", json.dumps(TINY_PLAN).encode().hex()]])
     for (name, (payload, status, loc)), result in zip(BAD.items(), results, strict=False):
         assert result == over_http(planner, payload), name
         assert result["status"] == status and result["body"]["detail"][0]["loc"][: len(loc)] == loc, name

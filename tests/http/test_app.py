@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
@@ -16,7 +17,7 @@ from service.runtime import planning
 from service.runtime import service as runtime_service
 from service.runtime.catalog import builtin_object
 from service.runtime.settings import Settings
-from service.wire import EvaluateRequest, EvaluateResponse
+from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest
 from tests.live import TINY_PLAN, LiveServer
 
 UNIT = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -64,17 +65,17 @@ BAD_PLANS = {
     "malformed JSON": ('{"object": "mug", ', ["body"], "invalid JSON at character"),
     "NaN": (
         '{"object": "mug", "goals": [{"position": {"x": NaN, "y": 0, "z": 1}}]}',
-        ["body", "goals", 0, "position", "x"],
-        "finite number",
+        ["body"],
+        "NaN is not a JSON number",
     ),
     "extra field": ('{"object": "mug", "regoin": {}}', ["body", "regoin"], "Extra inputs are not permitted"),
-    "JSON not an object": ("[1, 2]", ["body"], "valid dictionary"),
+    "JSON not an object": ("[1, 2]", ["body"], "expected a JSON object as the body, got an array"),
 }
 BAD_PLAN_FIELDS: dict[str, tuple[dict[str, Any], list[str | int], str]] = {
     "non-unit quaternion": (
-        {"goals": [{"position": {"x": 0.4, "y": 0, "z": 1}, "orientation": {**UNIT, "w": 2.0}}]},
+        {"goals": [{"position": {"x": 0.4, "y": 0, "z": 1}, "orientation": {"x": 0.5, "y": 0.5, "z": 0.5, "w": 1.0}}]},
         ["body", "goals", 0, "orientation"],
-        "quaternion norm is 2",
+        "quaternion norm is 1.32",
     ),
     "unknown object": ({"object": "cup"}, ["body", "object"], "unknown object 'cup'"),
     "unknown goal": ({"goals": ["shelf_right_upright", "moon"]}, ["body", "goals", 1], "has no goal 'moon'"),
@@ -172,13 +173,13 @@ def test_searches_over_the_limits_give_413_naming_the_limit_at_once(http):
         "candidates" in poses["msg"] and "500,000" in poses["msg"] and "HANDOVER_LIMITS_MAX_CANDIDATES" in poses["msg"]
     )
     assert "4,000,000 handover poses" in poses["msg"]
-    fine = {**TINY_PLAN, "human_resolution": {"metres": 1e-5, "radians": 1e-5}}
+    fine = {**TINY_PLAN, "human_resolution": {"metres": 1e-3, "radians": 1e-3}}  # the finest grid
     targets = only_error(http.post("/v1/plan", json=fine), 413)
     assert "human IK targets" in targets["msg"] and "2,000,000" in targets["msg"]
     evaluation = {"object": "mug", "human_resolution": fine["human_resolution"]}
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     evaluated = http.post("/v1/evaluate", json={**evaluation, "world_T_object": pose, "object_T_tool": pose})
-    assert "human IK targets" in only_error(evaluated, 413)["msg"]
+    assert "configurations to list" in only_error(evaluated, 413)["msg"]
     assert time.perf_counter() - start < 2.0  # counted, not built
     assert_serving(http)
 
@@ -270,12 +271,62 @@ def test_metrics_count_requests_errors_latency_and_candidates():
     assert count in text
 
 
+def test_metrics_labels_stay_bounded_whatever_methods_and_paths_clients_send():
+    with LiveServer() as live, httpx.Client(base_url=live.url, timeout=30) as http:
+        for n in range(300):
+            http.request(f"MADEUP{n}", "/v1/plan")
+            http.get(f"/no/such/path/{n}")
+        http.get("/openapi.json")
+        http.get("/docs")
+        http.delete("/v1/plan")
+        text = http.get("/metrics").text
+    requests = family(text, "handover_http_requests")
+    assert {dict(labels)["method"] for labels in requests} <= {"GET", "POST", "DELETE", "OTHER"}
+    assert requests[(("method", "OTHER"), ("route", "/v1/plan"), ("status", "405"))] == 300
+    assert requests[(("method", "GET"), ("route", "<unmatched>"), ("status", "404"))] == 300
+    assert requests[(("method", "GET"), ("route", "/openapi.json"), ("status", "200"))] == 1
+    assert requests[(("method", "GET"), ("route", "/docs"), ("status", "200"))] == 1
+    assert requests[(("method", "DELETE"), ("route", "/v1/plan"), ("status", "405"))] == 1
+    assert len(text) < 100_000
+
+
 def test_openapi_docs_list_the_routes(http):
     assert http.get("/docs").status_code == 200
     paths = http.get("/openapi.json").json()["paths"]
     expected = {"/v1/plan", "/v1/evaluate", "/v1/objects", "/v1/objects/{name}", "/healthz", "/metrics"}
     assert expected | {"/v1/models/human.urdf", "/v1/models/pr2.urdf"} <= set(paths)
     assert "413" in paths["/v1/plan"]["post"]["responses"] and "504" in paths["/v1/plan"]["post"]["responses"]
+
+
+def test_openapi_serves_client_generators_named_operations_tags_examples_and_the_error_body(http):
+    document = http.get("/openapi.json").json()
+    operations = {op["operationId"]: op for path in document["paths"].values() for op in path.values()}
+    assert set(operations) == {
+        "plan", "evaluate", "list_objects", "get_object", "human_urdf", "pr2_urdf", "healthz", "metrics"
+    }  # fmt: skip
+    assert all(op["tags"] and op["summary"] and op["description"] for op in operations.values())
+    assert {tag["name"] for tag in document["tags"]} == {t for op in operations.values() for t in op["tags"]}
+    error_body = {"$ref": "#/components/schemas/ErrorBody"}
+    for op in operations.values():
+        errors = {status: r for status, r in op["responses"].items() if status >= "400"}
+        assert "500" in errors and all(
+            r["content"]["application/json"]["schema"] == error_body for r in errors.values()
+        )
+    assert {"413", "422", "503", "504"} <= set(operations["plan"]["responses"])
+    assert "HTTPValidationError" not in json.dumps(document)
+    schemas = document["components"]["schemas"]
+    for model in (PlanRequest, EvaluateRequest):
+        examples = schemas[model.__name__]["examples"]
+        assert examples and all(model.model_validate(example) for example in examples)
+    undescribed = [
+        f"{name}.{field}"
+        for name in ("PlanRequest", "EvaluateRequest", "PersonSpec", "RobotSpec", "Resolution", "RegionSpec")
+        for field, spec in schemas[name]["properties"].items()
+        if not spec.get("description")
+    ]
+    assert undescribed == []
+    seed = schemas["PlanRequest"]["properties"]["seed"]
+    assert (seed["minimum"], seed["maximum"]) == (0, 2**64 - 1)
 
 
 def test_a_request_that_waits_past_the_budget_for_a_worker_gives_504(monkeypatch):

@@ -23,7 +23,7 @@ TOOL = {"position": {"x": 0.063, "y": 0.0, "z": 0.065}, "orientation": {"x": -0.
 
 
 @pytest.mark.parametrize("name", builtin_names())
-@pytest.mark.parametrize("resolution", [(0.02, 0.3927), (0.05, 1.0), (0.013, 0.21), (1.0, 7.0)])
+@pytest.mark.parametrize("resolution", [(0.02, 0.3927), (0.05, 1.0), (0.013, 0.21), (1.0, 6.2)])
 def test_counted_size_is_the_size_of_the_grids_the_planner_builds(name, resolution):
     metres, radians = resolution
     request = PlanRequest.model_validate(

@@ -36,7 +36,7 @@ def mug_data() -> dict:
         (lambda d: d["human_grasps"][2]["Bw"].__setitem__(2, [0.1, -0.1]), r"human_grasps\.2\.Bw"),
         (lambda d: d["robot_grasps"][0]["T0_w"][0].__setitem__(0, 2.0), r"robot_grasps\.0\.T0_w"),
         (lambda d: d["goals"][0]["pose"]["position"].__setitem__("x", float("nan")), r"goals\.0\.pose\.position\.x"),
-        (lambda d: d["goals"][0]["pose"].__setitem__("orientation", {"x": 0, "y": 0, "z": 0, "w": 2}), "quaternion"),
+        (lambda d: d["goals"][0]["pose"].__setitem__("orientation", {"x": 0, "y": 0, "z": 0, "w": 0.5}), "quaternion"),
         (lambda d: d["human_grasps"][0].__setitem__("colour", "red"), r"human_grasps\.0\.colour"),
         (lambda d: d.__setitem__("human_grasps", []), "human_grasps"),
         (lambda d: d["shapes"][0].__setitem__("radius", -1), r"shapes\.0\.cylinder\.radius"),

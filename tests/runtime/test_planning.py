@@ -153,8 +153,8 @@ def test_a_user_cost_function_is_used_unchanged():
 def test_a_robot_grasp_that_blocks_every_human_grasp_gives_an_empty_result_with_the_reason():
     spec = builtin_object("glass").model_dump(mode="json")
     spec["name"] = "greedy_glass"
-    # Every human grasp needs the glass's side or rim; a huge clearance makes every robot grasp block them all.
-    response = run_plan(small_request(object=spec, clearance=1.0))
+    # Every human grasp needs the glass's side or rim; the largest clearance makes every robot grasp block them all.
+    response = run_plan(small_request(object=spec, clearance=0.5))
     assert response.plans == [] and response.available_candidates == 0
     assert "no candidate leaves the person a configuration" in response.reason
 

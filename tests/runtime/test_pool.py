@@ -21,7 +21,7 @@ import pytest
 
 from service.core.errors import PlanningTimeoutError
 from service.runtime.errors import CancelledRequestError, OverloadedError, RequestError, WorkerLostError
-from service.runtime.pool import ComputePool, Deadline
+from service.runtime.pool import ComputePool, Deadline, WorkerError
 from service.runtime.replies import INTERNAL, error_reply
 from service.runtime.settings import Settings
 from service.runtime.telemetry import Telemetry
@@ -64,6 +64,13 @@ def stubborn(deadline: float, seconds: float) -> str:
 
 def refuse(deadline: float) -> None:
     raise RequestError(("body", "goals", 1), "object 'mug' has no goal 'moon'")
+
+
+def invalid(deadline: float) -> None:
+    """Raises pydantic's ValidationError, whose type cannot be rebuilt from its args alone."""
+    from service.wire import Vector3
+
+    Vector3.model_validate({"x": 11.0, "y": 0.0, "z": 0.0})
 
 
 def die(deadline: float) -> None:
@@ -198,6 +205,17 @@ def test_an_error_comes_back_with_its_fields_and_the_workers_traceback(ready, lo
     assert "in the worker process" in str(raised.value.__cause__) and "in refuse" in str(raised.value.__cause__)
     reply = error_reply(raised.value, Settings())
     assert reply is not None and (reply.status, reply.kind) == (422, "unknown_name")
+
+
+def test_an_error_that_cannot_be_rebuilt_here_is_an_internal_error_not_a_hang(ready, loop):
+    async def bounded() -> Any:
+        return await asyncio.wait_for(ready.run(invalid), timeout=30)
+
+    with pytest.raises(WorkerError) as raised:
+        loop.run(bounded())
+    assert "ValidationError in the worker" in str(raised.value) and "less than or equal" in str(raised.value.__cause__)
+    assert error_reply(raised.value, Settings()) is None  # answered as INTERNAL, and logged
+    assert loop.run(ready.run(whoami))["pid"] in ready.pids()  # the worker serves on
 
 
 def test_a_full_queue_refuses_at_once_with_503_and_retry_after(ready, loop):
