@@ -18,9 +18,16 @@ FULL_TURN = 2 * math.pi
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(ge=-WORKSPACE_M, le=WORKSPACE_M, allow_inf_nan=False)]
+Metres = Annotated[FiniteFloat, Field(description="Metres.")]
 Angle = Annotated[float, Field(ge=-FULL_TURN, le=FULL_TURN, allow_inf_nan=False)]
 QuaternionPart = Annotated[
-    float, Field(ge=-1 - UNIT_QUATERNION_TOLERANCE, le=1 + UNIT_QUATERNION_TOLERANCE, allow_inf_nan=False)
+    float,
+    Field(
+        ge=-1 - UNIT_QUATERNION_TOLERANCE,
+        le=1 + UNIT_QUATERNION_TOLERANCE,
+        allow_inf_nan=False,
+        description="A component of the unit quaternion.",
+    ),
 ]
 Row4 = Annotated[list[Coordinate], Field(min_length=4, max_length=4)]
 Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
@@ -36,9 +43,9 @@ class Vector3(Strict):
 
     model_config = ConfigDict(from_attributes=True)  # a `PlannedPosition` is read and checked, as in `Pose`
 
-    x: Coordinate
-    y: Coordinate
-    z: Coordinate
+    x: Annotated[Coordinate, Field(description="Metres, within 10.")]
+    y: Annotated[Coordinate, Field(description="Metres, within 10.")]
+    z: Annotated[Coordinate, Field(description="Metres, within 10.")]
 
 
 class Quaternion(Strict):
@@ -72,17 +79,17 @@ class Pose(Strict):
 class PlannedPosition(Strict):
     """A position the planner computed, metres: finite, not bounded to the workspace."""
 
-    x: FiniteFloat
-    y: FiniteFloat
-    z: FiniteFloat
+    x: Metres
+    y: Metres
+    z: Metres
 
 
 class PlannedPose(Strict):
     """`geometry_msgs/Pose` of an answer: the planner's poses are finite, not bounded to the workspace (a
     handover in front of a person at its edge, the PR2's gripper on an object there, lie beyond it)."""
 
-    position: PlannedPosition
-    orientation: Quaternion
+    position: Annotated[PlannedPosition, Field(description="The frame's origin in the parent frame, metres.")]
+    orientation: Annotated[Quaternion, Field(description="The frame's orientation, a unit quaternion.")]
 
 
 def check_rigid(matrix: list[list[float]]) -> list[list[float]]:

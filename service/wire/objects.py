@@ -17,8 +17,8 @@ Description = Annotated[str, Field(max_length=2000)]
 class Cylinder(Strict):
     """A cylinder of the object's geometry, its axis along z of `pose` (in the object frame), centred there."""
 
-    type: Literal["cylinder"] = "cylinder"
-    name: Annotated[str, Field(max_length=128)] = ""
+    type: Annotated[Literal["cylinder"], Field(description="The kind of shape.")] = "cylinder"
+    name: Annotated[str, Field(max_length=128, description="The shape's name, if any.")] = ""
     radius: Annotated[Extent, Field(description="Radius, metres (at most 2).")]
     height: Annotated[Extent, Field(description="Height along the axis, metres (at most 2).")]
     pose: Annotated[Pose, Field(description="The cylinder's centre and axis (z) in the object frame.")]
@@ -27,8 +27,8 @@ class Cylinder(Strict):
 class Box(Strict):
     """A box of the object's geometry, centred at `pose` (in the object frame)."""
 
-    type: Literal["box"] = "box"
-    name: Annotated[str, Field(max_length=128)] = ""
+    type: Annotated[Literal["box"], Field(description="The kind of shape.")] = "box"
+    name: Annotated[str, Field(max_length=128, description="The shape's name, if any.")] = ""
     size: Annotated[Vector3, Field(description="Side lengths along x, y, z of `pose`, metres (0 to 2).")]
     pose: Annotated[Pose, Field(description="The box's centre and axes in the object frame.")]
 
@@ -49,7 +49,7 @@ class Goal(Strict):
     """A named goal: the pose `world_T_object` where the person puts the object."""
 
     name: Annotated[Name, Field(description="The goal's name, unique within the object.")]
-    description: Description = ""
+    description: Annotated[Description, Field(description="What the goal is, for people.")] = ""
     pose: Annotated[Pose, Field(description="`world_T_object` at the goal.")]
 
 
@@ -61,8 +61,10 @@ class ObjectSpec(Strict):
     The object frame is at the centre of the base, z along the axis of symmetry.
     """
 
-    name: Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[a-z0-9_\-]+$")]
-    description: Description = ""
+    name: Annotated[
+        str, Field(min_length=1, max_length=64, pattern=r"^[a-z0-9_\-]+$", description="The object's name.")
+    ]
+    description: Annotated[Description, Field(description="What the object is, for people.")] = ""
     shapes: Annotated[list[Shape], Field(min_length=1, max_length=64, description="The object's geometry.")]
     human_grasps: Annotated[
         list[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the person's palm frame.")
@@ -92,6 +94,6 @@ class ObjectSpec(Strict):
 class ObjectSummary(Strict):
     """A built-in object: its name, description and the names of its goals (both lists)."""
 
-    name: str
-    description: str
-    goals: list[str]
+    name: Annotated[str, Field(description="The object's name.")]
+    description: Annotated[str, Field(description="What the object is.")]
+    goals: Annotated[list[str], Field(description="Its goals' names.")]

@@ -66,7 +66,7 @@ class Resolution(Strict):
 class WeightedDistanceCost(Strict):
     """`sqrt(sum w (q - q*)^2)`; `rest` (radians) and `weights` default to the person's arm model."""
 
-    type: Literal["weighted_distance"] = "weighted_distance"
+    type: Annotated[Literal["weighted_distance"], Field(description="The kind of cost.")] = "weighted_distance"
     rest: Annotated[
         Joints7 | None, Field(description="The rest configuration q*, 7 joint angles in radians (within 2 pi).")
     ] = None
@@ -79,7 +79,7 @@ class WeightedDistanceCost(Strict):
 class RulaCost(Strict):
     """A RULA-style joint-angle score (see `service.core.costs.RulaScore`)."""
 
-    type: Literal["rula"] = "rula"
+    type: Annotated[Literal["rula"], Field(description="The kind of cost.")] = "rula"
 
 
 CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type")]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
+
+from pydantic import Field
 
 from service.wire.geometry import PlannedPose, Strict
 from service.wire.requests import CostThresholds
@@ -13,119 +15,125 @@ class Configuration(Strict):
     joint values `q` (radians, the arm's joint order), cost, and probability (at the handover: P(q); at a goal:
     P(q | grasp), normalised within the grasp)."""
 
-    grasp: str
-    grasp_index: int
-    q: list[float]
-    cost: float
-    probability: float
-    goal_index: int | None = None
+    grasp: Annotated[str, Field(description="The human grasp TSR's name.")]
+    grasp_index: Annotated[int, Field(description="The grasp's index in the discretised set.")]
+    q: Annotated[list[float], Field(description="The arm's joint values, radians, in the arm's joint order.")]
+    cost: Annotated[float, Field(description="Its ergonomic cost C(q).")]
+    probability: Annotated[float, Field(description="At the handover P(q); at a goal P(q | grasp).")]
+    goal_index: Annotated[int | None, Field(description="The goal it reaches (goal configurations only).")] = None
 
 
 class GraspChoice(Strict):
     """A human grasp the robot leaves available, and what the model expects of it."""
 
-    grasp: str
-    grasp_index: int
-    probability: float
-    configurations: int
-    best_q: list[float]
-    best_cost: float
-    expected_handover_cost: float
-    expected_goal_cost: float | None
-    goal_configurations: int | None
-    regrasp: bool
+    grasp: Annotated[str, Field(description="The human grasp TSR's name.")]
+    grasp_index: Annotated[int, Field(description="The grasp's index in the discretised set.")]
+    probability: Annotated[float, Field(description="The probability that the person takes this grasp.")]
+    configurations: Annotated[int, Field(description="Its arm configurations available at the handover.")]
+    best_q: Annotated[list[float], Field(description="Its cheapest configuration, radians.")]
+    best_cost: Annotated[float, Field(description="The cost of that configuration.")]
+    expected_handover_cost: Annotated[float, Field(description="E[C] over its configurations at the handover.")]
+    expected_goal_cost: Annotated[
+        float | None, Field(description="E[C] at the goal with this grasp; null without goals.")
+    ]
+    goal_configurations: Annotated[
+        int | None, Field(description="Its configurations at the goals; null without goals.")
+    ]
+    regrasp: Annotated[bool, Field(description="Whether the person would have to regrasp to reach a goal.")]
 
 
 class CostHistogram(Strict):
     """Costs of every configuration available at the handover: bin edges and counts, and the great / OK / bad
     counts at the request's thresholds."""
 
-    edges: list[float]
-    counts: list[int]
-    great: int
-    ok: int
-    bad: int
-    thresholds: CostThresholds
+    edges: Annotated[list[float], Field(description="Bin edges of the costs.")]
+    counts: Annotated[list[int], Field(description="Configurations per bin.")]
+    great: Annotated[int, Field(description="Configurations below the great threshold.")]
+    ok: Annotated[int, Field(description="Configurations between the thresholds.")]
+    bad: Annotated[int, Field(description="Configurations above the bad threshold.")]
+    thresholds: Annotated[CostThresholds, Field(description="The thresholds counted at.")]
 
 
 class Scores(Strict):
     """The three metrics of a candidate (feasibility counts goal configurations when there are goals)."""
 
-    feasibility: float
-    average_cost: float
-    expected_cost: float
+    feasibility: Annotated[float, Field(description="Configurations available (at the goals, with goals).")]
+    average_cost: Annotated[float, Field(description="The mean cost of the available configurations.")]
+    expected_cost: Annotated[float, Field(description="The expected total cost under the choice model.")]
 
 
 class Plan(Strict):
     """One candidate in detail: the robot's grasp and pose, a PR2 configuration, and the person's prospects."""
 
-    rank: int
-    robot_grasp: str
-    robot_grasp_index: int | None
-    object_T_tool: PlannedPose
-    world_T_object: PlannedPose
-    world_T_tool: PlannedPose
-    robot_joint_names: list[str]
-    robot_q: list[float] | None
-    scores: Scores
-    expected_handover_cost: float
-    expected_goal_cost: float
-    expected_total_cost: float
-    grasp_distribution: list[GraspChoice]
-    most_probable: Configuration
-    riskiest: Configuration
-    histogram: CostHistogram
+    rank: Annotated[int, Field(description="1 for the best plan by the request's metric.")]
+    robot_grasp: Annotated[str, Field(description="The robot grasp TSR's name.")]
+    robot_grasp_index: Annotated[int | None, Field(description="Its index in the discretised set.")]
+    object_T_tool: Annotated[PlannedPose, Field(description="The PR2's r_gripper_tool_frame in the object frame.")]
+    world_T_object: Annotated[PlannedPose, Field(description="The object at the handover, in world.")]
+    world_T_tool: Annotated[PlannedPose, Field(description="The gripper at the handover, in world.")]
+    robot_joint_names: Annotated[list[str], Field(description="The PR2 arm's joints, the order of robot_q.")]
+    robot_q: Annotated[list[float] | None, Field(description="A PR2 configuration reaching it, radians; null if none.")]
+    scores: Annotated[Scores, Field(description="The metrics of this candidate.")]
+    expected_handover_cost: Annotated[float, Field(description="E[C] at the handover.")]
+    expected_goal_cost: Annotated[float, Field(description="E[C] at the goal (0 without goals).")]
+    expected_total_cost: Annotated[float, Field(description="Their sum.")]
+    grasp_distribution: Annotated[list[GraspChoice], Field(description="Every available human grasp.")]
+    most_probable: Annotated[Configuration, Field(description="The likeliest configuration at the handover.")]
+    riskiest: Annotated[Configuration, Field(description="The configuration adding most to the expected cost.")]
+    histogram: Annotated[CostHistogram, Field(description="Costs of the available configurations.")]
 
 
 class PlanResponse(Strict):
     """The ranked plans and how the search went; `reason` says why when there are none."""
 
-    object: str
-    metric: str
-    plans: list[Plan]
-    human_grasps: int
-    robot_grasps: int
-    handover_poses: int
-    candidates: int
-    available_candidates: int
-    checked_for_reach: int
-    skipped_unreachable: int
-    reason: str | None = None
-    timings_s: dict[str, float]
+    object: Annotated[str, Field(description="The object's name.")]
+    metric: Annotated[str, Field(description="The metric the plans are ranked by.")]
+    plans: Annotated[list[Plan], Field(description="The best plans the PR2 reaches, best first.")]
+    human_grasps: Annotated[int, Field(description="Human grasps in the discretised set.")]
+    robot_grasps: Annotated[int, Field(description="Robot grasps in the discretised set.")]
+    handover_poses: Annotated[int, Field(description="Handover poses searched.")]
+    candidates: Annotated[int, Field(description="Robot grasps x handover poses scored.")]
+    available_candidates: Annotated[int, Field(description="Candidates leaving the person a configuration.")]
+    checked_for_reach: Annotated[int, Field(description="Candidates whose PR2 reach was checked.")]
+    skipped_unreachable: Annotated[int, Field(description="Better-ranked candidates the PR2 cannot reach.")]
+    reason: Annotated[str | None, Field(description="Why there are no plans, if none.")] = None
+    timings_s: Annotated[dict[str, float], Field(description="Seconds per phase, and total.")]
 
 
 class EvaluateResponse(Strict):
     """One candidate in full: its plan summary (`robot_q` null if the PR2 cannot reach it), every configuration
     available at the handover with P(q), and every goal configuration of each available grasp with P(q | g)."""
 
-    object: str
-    plan: Plan | None
-    reason: str | None = None
-    handover_configurations: list[Configuration]
-    goal_configurations: list[Configuration]
-    regrasp_penalty: float
+    object: Annotated[str, Field(description="The object's name.")]
+    plan: Annotated[Plan | None, Field(description="The candidate as a plan; null if no configuration is available.")]
+    reason: Annotated[str | None, Field(description="Why there is no plan, if none.")] = None
+    handover_configurations: Annotated[
+        list[Configuration], Field(description="Every configuration available at the handover.")
+    ]
+    goal_configurations: Annotated[list[Configuration], Field(description="Every goal configuration of each grasp.")]
+    regrasp_penalty: Annotated[float, Field(description="The penalty of a regrasp at the goal.")]
 
 
 class ErrorDetail(Strict):
     """One problem with a request: `loc` is the JSON path of the offending field, first the part of the request
     (`body`, `query`, `path`); `type` a short machine-readable kind (pydantic's, or the service's own)."""
 
-    loc: list[str | int]
-    msg: str
-    type: str
+    loc: Annotated[list[str | int], Field(description="The JSON path of the offending field.")]
+    msg: Annotated[str, Field(description="What is wrong.")]
+    type: Annotated[str, Field(description="The kind of error, machine-readable.")]
 
 
 class ErrorBody(Strict):
     """The body of every error response of the HTTP service."""
 
-    detail: list[ErrorDetail]
+    detail: Annotated[list[ErrorDetail], Field(description="The problems, one or more.")]
 
 
 class HealthStatus(Strict):
     """The service is up; `running` and `waiting` count computations on and queued for its `workers`."""
 
-    status: Literal["ok"] = "ok"
-    version: str
-    workers: int
-    running: int
-    waiting: int
+    status: Annotated[Literal["ok"], Field(description="Always ok: the service answers.")] = "ok"
+    version: Annotated[str, Field(description="The service's version.")]
+    workers: Annotated[int, Field(description="Worker processes.")]
+    running: Annotated[int, Field(description="Computations running.")]
+    waiting: Annotated[int, Field(description="Computations waiting for a worker.")]

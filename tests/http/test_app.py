@@ -318,10 +318,10 @@ def test_openapi_serves_client_generators_named_operations_tags_examples_and_the
     for model in (PlanRequest, EvaluateRequest):
         examples = schemas[model.__name__]["examples"]
         assert examples and all(model.model_validate(example) for example in examples)
-    undescribed = [
+    undescribed = [  # every field of every request, answer and error body
         f"{name}.{field}"
-        for name in ("PlanRequest", "EvaluateRequest", "PersonSpec", "RobotSpec", "Resolution", "RegionSpec")
-        for field, spec in schemas[name]["properties"].items()
+        for name, schema in schemas.items()
+        for field, spec in schema.get("properties", {}).items()
         if not spec.get("description")
     ]
     assert undescribed == []
