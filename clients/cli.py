@@ -1,13 +1,14 @@
 """`handover-robot`: the robot side's commands: plan over zenoh, then execute the plan on the PR2 (or print the
 commands). Torch-free, like the rest of `clients`; its help and defaults come from the wire models."""
 
-from __future__ import annotations
-
+import dataclasses
 from pathlib import Path
-from typing import Annotated
+from typing import List, Optional, Tuple
 
 import typer
+from typing_extensions import Annotated
 
+from clients.ros import Wire
 from service.wire import RegionSpec
 from service.wire.fields import RESOLUTION_DEFAULT, help_of
 from service.wire.zenoh import DEFAULT_ENDPOINT
@@ -17,16 +18,16 @@ robot_app = typer.Typer(
     help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True, add_completion=False
 )
 
-Goals = Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")]
-Region = Annotated[tuple[int, int, int] | None, typer.Option(metavar="NX NY NZ", help=help_of(RegionSpec, "counts"))]
-Orientations = Annotated[int | None, typer.Option(help=help_of(RegionSpec, "orientations"))]
+Goals = Annotated[Optional[List[str]], typer.Option("--goal", "-g", help="A goal of the object; repeatable.")]
+Region = Annotated[Optional[Tuple[int, int, int]], typer.Option(metavar="NX NY NZ", help=help_of(RegionSpec, "counts"))]
+Orientations = Annotated[Optional[int], typer.Option(help=help_of(RegionSpec, "orientations"))]
 
 Connect = Annotated[
-    list[str] | None,
+    Optional[List[str]],
     typer.Option("--connect", help=f"zenoh endpoint of a planner or router; repeatable (default {DEFAULT_ENDPOINT})."),
 ]
 Mode = Annotated[ZenohMode, typer.Option("--mode", help="zenoh session mode (client: of a router).")]
-Joints = tuple[float, float, float, float, float, float, float]
+Joints = Tuple[float, float, float, float, float, float, float]
 
 
 @robot_app.command("plan")
@@ -36,7 +37,7 @@ def plan(
     robot_id: Annotated[str, typer.Option(help="The robot: prefix of its command keys, and its pub/sub id.")] = "pr2",
     top_k: Annotated[int, typer.Option(min=1, max=100, help="Plans to ask for; the best executable runs.")] = 3,
     resolution: Annotated[
-        tuple[float, float] | None,
+        Optional[Tuple[float, float]],
         typer.Option(
             metavar="METRES RADIANS", help=f"Human and robot grasp grid spacing (default {RESOLUTION_DEFAULT})."
         ),
@@ -44,14 +45,15 @@ def plan(
     region: Region = None,
     orientations: Orientations = None,
     current: Annotated[
-        Joints | None,
+        Optional[Joints],
         typer.Option(metavar="Q1 ... Q7", help="The arm's joint values now (default: the next JointState on zenoh)."),
     ] = None,
     joint_states: Annotated[
-        str | None, typer.Option(help="Key of the robot's sensor_msgs/JointState JSON (default ROBOT_ID/joint_states).")
+        Optional[str],
+        typer.Option(help="Key of the robot's sensor_msgs/JointState (default: the wire's key of /joint_states)."),
     ] = None,
     urdf: Annotated[
-        Path | None,
+        Optional[Path],
         typer.Option(
             exists=True,
             dir_okay=False,
@@ -62,7 +64,15 @@ def plan(
     approach: Annotated[float, typer.Option(min=0.0, help="Pre-handover back-off of the tool, metres.")] = 0.1,
     velocity_scale: Annotated[float, typer.Option(min=0.01, max=1.0, help="Fraction of the velocity limits.")] = 0.5,
     pubsub: Annotated[bool, typer.Option(help="Publish the request and wait for the plan (no query).")] = False,
-    dry_run: Annotated[bool, typer.Option(help="Print the commands as JSON instead of publishing them.")] = False,
+    dry_run: Annotated[bool, typer.Option(help="Print the messages as JSON instead of publishing them.")] = False,
+    wire: Annotated[
+        Wire,
+        typer.Option(help="Payloads and keys: JSON, ROS 1 (zenoh's ROS 1 bridge) or ROS 2 CDR (zenoh-bridge-ros2dds)."),
+    ] = "json",
+    payloads: Annotated[
+        Optional[Path],
+        typer.Option(file_okay=False, help="Also write each payload, as bytes, to DIR/KEY (one file per message)."),
+    ] = None,
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the plan (and the joint state).")] = 60.0,
     connect: Connect = None,
     mode: Mode = "peer",
@@ -83,6 +93,7 @@ def plan(
         current_state,
         prepare,
         publish,
+        write_payloads,
     )
     from clients.messages import JointState
     from clients.urdf import UrdfError
@@ -99,13 +110,16 @@ def plan(
         typer.echo(f"Error: --urdf {urdf}: {error}", err=True)
         raise typer.Exit(2) from error
     motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
+    keys = Keys.of(robot_id, wire)
+    if joint_states is not None:
+        keys = dataclasses.replace(keys, joint_states=joint_states)
     with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode, timeout_s=timeout) as client:
         try:
             if arm is None:
                 arm = arm_model(client.pr2_urdf())
             response = client.submit(request, robot_id).result(timeout) if pubsub else client.plan(request)
             if current is None:
-                state = current_state(client.session, joint_states or f"{robot_id}/joint_states", timeout)
+                state = current_state(client.session, keys, timeout)
             else:
                 state = JointState(name=list(arm.joint_names), position=list(current))
         except UrdfError as error:
@@ -117,7 +131,7 @@ def plan(
         problems = [] if response.plans else [response.reason or "no plan"]
         for candidate in response.plans:
             try:
-                publications = prepare(arm, candidate, state, motion, Keys.of(robot_id))
+                publications = prepare(arm, candidate, state, motion, keys)
             except ExecutionError as error:
                 problems.append(f"plan {candidate.rank}: {error}")
                 continue
@@ -127,10 +141,13 @@ def plan(
                 f" {arrival:.1f} s to the handover, then the gripper opens",
                 err=True,
             )
+            if payloads is not None:
+                for path in write_payloads(payloads, publications, keys.wire):
+                    typer.echo(f"wrote {path}", err=True)
             if dry_run:
-                typer.echo(TypeAdapter(list[Publication]).dump_json(publications, indent=2).decode())
+                typer.echo(TypeAdapter(List[Publication]).dump_json(publications, indent=2).decode())
             else:
-                publish(client.session, publications)
+                publish(client.session, publications, keys.wire)
             return
     typer.echo(f"Error: no executable plan: {'; '.join(problems)}", err=True)
     raise typer.Exit(1)

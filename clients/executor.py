@@ -1,5 +1,6 @@
 """Executing a plan on the PR2's right arm: check the planned configuration, move there through a pre-handover
-pose, then open the gripper; the commands are ROS-shaped JSON on zenoh keys (or printed, in a dry run).
+pose, then open the gripper; the messages go on zenoh keys in one of the wire formats of `clients.ros` (JSON, ROS 1
+or ROS 2 bytes), or are printed and written to files, in a dry run.
 
 - The arm model is the chain `torso_lift_link` -> `r_gripper_tool_frame` of the robot's URDF (its
   robot_description; `arm_model`, read by `clients.urdf`): joint names and order, origins, axes, joint limits and
@@ -26,13 +27,23 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import zenoh
-from pydantic import ValidationError
 
+from clients import ros
 from clients.errors import ClientError
-from clients.messages import Duration, JointState, JointTrajectory, JointTrajectoryPoint, Pr2GripperCommand
+from clients.messages import (
+    Duration,
+    Header,
+    JointState,
+    JointTrajectory,
+    JointTrajectoryPoint,
+    PoseStamped,
+    Pr2GripperCommand,
+)
+from clients.ros import Wire, WireError
 from clients.urdf import Chain, read_chain
 from service.wire import Plan, Strict
 
@@ -42,6 +53,13 @@ MAX_BACK_OFF_CHANGE = 1.0  # rad: a pre-handover configuration farther from the 
 # Peaks of the minimum-jerk profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: ds/dtau 15/8, d2s/dtau2 10/sqrt(3).
 PEAK_VELOCITY, PEAK_ACCELERATION = 1.875, 10 / math.sqrt(3)
 OPEN = Pr2GripperCommand(position=0.08, max_effort=-1.0)
+# The ROS topics of the robot side (in the order of `Keys`' fields) and their messages.
+TOPICS = (
+    ("/r_arm_controller/command", JointTrajectory),
+    ("/r_gripper_controller/command", Pr2GripperCommand),
+    ("/handover_pose", PoseStamped),
+    ("/joint_states", JointState),
+)
 logger = logging.getLogger("clients.executor")
 
 
@@ -63,23 +81,28 @@ class Motion:
 
 @dataclass(frozen=True)
 class Keys:
-    """The zenoh keys of the arm's and the gripper's commands."""
+    """The zenoh keys of the robot side's topics in one wire format (`clients.ros`): the arm's and the gripper's
+    commands, the handover pose it publishes, the joint states it reads."""
 
     arm: str = "pr2/r_arm_controller/command"
     gripper: str = "pr2/r_gripper_controller/command"
+    pose: str = "pr2/handover_pose"
+    joint_states: str = "pr2/joint_states"
+    wire: Wire = "json"
 
     @classmethod
-    def of(cls, robot_id: str) -> Keys:
-        """The PR2's controller keys under `robot_id` (`pr2` gives the defaults)."""
-        return cls(f"{robot_id}/r_arm_controller/command", f"{robot_id}/r_gripper_controller/command")
+    def of(cls, robot_id: str, wire: Wire = "json") -> Keys:
+        """The PR2's keys in `wire` (under `robot_id` for JSON; `pr2` and JSON give the defaults)."""
+        arm, gripper, pose, joint_states = (ros.key(wire, topic, model, robot_id) for topic, model in TOPICS)
+        return cls(arm, gripper, pose, joint_states, wire)
 
 
 class Publication(Strict):
-    """A command to publish as JSON on `key`, `after_s` seconds after the first."""
+    """A message to publish on `key`, `after_s` seconds after the first."""
 
     key: str
     after_s: float
-    message: JointTrajectory | Pr2GripperCommand
+    message: PoseStamped | JointTrajectory | Pr2GripperCommand
 
 
 def arm_model(urdf: str | bytes) -> Chain:
@@ -198,7 +221,7 @@ def prepare(
     arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()
 ) -> list[Publication]:
     """The trajectory of `arm` (`arm_model` of the PR2's URDF) from the `current` joint state to the plan's
-    configuration, and the gripper's opening."""
+    configuration, the handover pose (the tool's, in `world`) and the gripper's opening, in this order."""
     if plan.robot_q is None:
         raise ExecutionError("the plan has no PR2 configuration (the PR2 does not reach it)")
     goal = check_configuration(arm, plan.robot_joint_names, plan.robot_q, "the plan")
@@ -210,39 +233,76 @@ def prepare(
     waypoints = [start, pre_handover(arm, goal, motion.approach_m), goal]
     arm_trajectory = trajectory(arm, waypoints, motion)
     release_after = arm_trajectory.points[-1].time_from_start.to_seconds() + motion.release_delay_s
+    pose = PoseStamped(header=Header(frame_id="world"), pose=plan.world_T_tool)
     return [
         Publication(key=keys.arm, after_s=0.0, message=arm_trajectory),
+        Publication(key=keys.pose, after_s=0.0, message=pose),
         Publication(key=keys.gripper, after_s=release_after, message=OPEN),
     ]
 
 
-def current_state(session: zenoh.Session, key: str, timeout_s: float) -> JointState:
-    """The first `sensor_msgs/JointState` (JSON) published on `key`; TimeoutError if none within `timeout_s`."""
+class Malformed:
+    """Counts the messages on a key that are not what they should be, and logs only the first (a robot publishing
+    at 10 Hz would otherwise repeat the same error ten times a second)."""
+
+    def __init__(self, key: str):
+        self.key, self.count, self.first = key, 0, ""
+
+    def add(self, error: WireError) -> None:
+        self.count += 1
+        if self.count == 1:
+            self.first = str(error)
+            logger.warning("%s (on %s; further malformed messages are only counted)", error, self.key)
+
+    def __str__(self) -> str:
+        return f"{self.count} malformed message(s) on {self.key}, the first: {self.first}" if self.count else ""
+
+
+def current_state(session: zenoh.Session, keys: Keys, timeout_s: float) -> JointState:
+    """The first `sensor_msgs/JointState` on `keys.joint_states`, in `keys.wire`; TimeoutError if none within
+    `timeout_s` (saying how many malformed messages came instead, and the first one's problem)."""
     states: list[JointState] = []
     arrived = threading.Event()
+    malformed = Malformed(keys.joint_states)
 
     def receive(sample: zenoh.Sample) -> None:
-        try:
-            state = JointState.model_validate_json(sample.payload.to_bytes())
-        except ValidationError as error:
-            logger.warning("not a joint state on %s: %s", sample.key_expr, error)
+        if arrived.is_set():
             return
-        if not arrived.is_set():
-            states.append(state)
-            arrived.set()
+        try:
+            state = ros.decode(keys.wire, sample.payload.to_bytes(), JointState)
+        except WireError as error:
+            malformed.add(error)
+            return
+        states.append(state)
+        arrived.set()
 
-    subscriber = session.declare_subscriber(key, receive)
+    subscriber = session.declare_subscriber(keys.joint_states, receive)
     try:
         if not arrived.wait(timeout_s):
-            raise TimeoutError(f"no joint state on {key} within {timeout_s:g} s")
+            raise TimeoutError(
+                f"no joint state on {keys.joint_states} within {timeout_s:g} s"
+                + (f" ({malformed})" if malformed.count else "")
+            )
     finally:
         subscriber.undeclare()
     return states[0]
 
 
-def publish(session: zenoh.Session, publications: Sequence[Publication]) -> None:
-    """Put each command's JSON on its key at its time (blocks until the last)."""
+def publish(session: zenoh.Session, publications: Sequence[Publication], wire: Wire = "json") -> None:
+    """Put each message in `wire` on its key at its time (blocks until the last)."""
     start = time.monotonic()
     for publication in publications:
         time.sleep(max(0.0, publication.after_s - (time.monotonic() - start)))
-        session.put(publication.key, publication.message.model_dump_json(), encoding="application/json")
+        session.put(publication.key, ros.encode(wire, publication.message), encoding=ros.ENCODINGS[wire])
+
+
+def write_payloads(folder: Path, publications: Sequence[Publication], wire: Wire) -> list[Path]:
+    """Write each message's payload in `wire` to `folder`/KEY (a file per message, named after its key expression,
+    the key's chunks as folders): what `publish` would put, for any decoder to read."""
+    written = []
+    for publication in publications:
+        path = folder.joinpath(*publication.key.split("/"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(ros.encode(wire, publication.message))
+        written.append(path)
+    return written

@@ -1,14 +1,17 @@
-"""ROS message shapes of the robot side, as pydantic models (sent on zenoh as JSON), with ROS 1's field names:
-`trajectory_msgs/JointTrajectory`, `pr2_controllers_msgs/Pr2GripperCommand` and `sensor_msgs/JointState`.
-Pure pydantic (no torch, no numpy)."""
+"""ROS message shapes of the robot side, as pydantic models, with ROS 1's field names:
+`trajectory_msgs/JointTrajectory`, `pr2_controllers_msgs/Pr2GripperCommand`, `geometry_msgs/PoseStamped`,
+`sensor_msgs/JointState` and `pr2_controllers_msgs/JointControllerState`. Times read in either ROS shape
+(`{secs, nsecs}` of ROS 1, `{sec, nanosec}` of ROS 2). They are the `json` wire format; `clients.ros` turns them
+into ROS 1 and ROS 2 bytes. Pure pydantic (no torch, no numpy)."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from typing_extensions import Annotated
 
-from service.wire import FiniteFloat
+from service.wire import FiniteFloat, Pose
 
 NANOS = 1_000_000_000
 
@@ -24,6 +27,17 @@ class Duration(Message):
 
     secs: Annotated[int, Field(ge=0)] = 0
     nsecs: Annotated[int, Field(ge=0, lt=NANOS)] = 0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _ros2_names(cls, data: Any) -> Any:
+        """ROS 2's `{sec, nanosec}` read as ROS 1's `{secs, nsecs}` (one shape or the other, not a mix)."""
+        if isinstance(data, dict) and {"sec", "nanosec"} & data.keys():
+            if {"secs", "nsecs"} & data.keys():
+                raise ValueError("a time has either ROS 1's secs/nsecs or ROS 2's sec/nanosec, not both")
+            renamed = {"sec": "secs", "nanosec": "nsecs"}
+            return {renamed.get(name, name): value for name, value in data.items()}
+        return data
 
     @classmethod
     def from_seconds(cls, seconds: float) -> Duration:
@@ -85,8 +99,32 @@ class JointState(Message):
 
     def positions(self, names: tuple[str, ...]) -> list[float]:
         """The positions of `names`, in that order; KeyError naming a joint the state lacks."""
-        by_name = dict(zip(self.name, self.position, strict=True))
+        by_name = dict(zip(self.name, self.position))  # as long, by the validator
         missing = [n for n in names if n not in by_name]
         if missing:
             raise KeyError(f"the joint state has no position of {missing}")
         return [by_name[n] for n in names]
+
+
+class PoseStamped(Message):
+    """`geometry_msgs/PoseStamped`: the handover pose of the tool, in the planner's `world` frame."""
+
+    header: Header = Header()
+    pose: Pose
+
+
+class JointControllerState(Message):
+    """`pr2_controllers_msgs/JointControllerState`, the state a PR2 joint controller publishes (the gripper's:
+    `process_value` the gap in m, `command` the effort it applies in N)."""
+
+    header: Header = Header()
+    set_point: float
+    process_value: float
+    process_value_dot: float
+    error: float
+    time_step: float
+    command: float
+    p: float
+    i: float
+    d: float
+    i_clamp: float

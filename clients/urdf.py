@@ -127,7 +127,7 @@ class Chain:
             raise ValueError(f"expected {self.dof} joint values, got shape {values.shape}")
         pose = np.eye(4)
         axes, origins = [], []
-        for joint, angle in zip(self.joints, values.tolist(), strict=True):
+        for joint, angle in zip(self.joints, values.tolist()):
             pose = pose @ joint.origin
             axes.append(pose[:3, :3] @ joint.axis)
             origins.append(pose[:3, 3].copy())
@@ -136,7 +136,7 @@ class Chain:
             pose = pose @ turn
         pose = pose @ self.tip_origin
         tip = pose[:3, 3]
-        columns = [np.concatenate([np.cross(a, tip - o), a]) for a, o in zip(axes, origins, strict=True)]
+        columns = [np.concatenate([np.cross(a, tip - o), a]) for a, o in zip(axes, origins)]
         jacobian = np.array(columns).T if columns else np.zeros((6, 0))
         return pose, jacobian
 

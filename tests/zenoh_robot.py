@@ -20,8 +20,9 @@ from typing import Any
 
 import zenoh
 
-from clients.executor import Keys, arm_model
-from clients.messages import JointState
+from clients.executor import Keys, arm_model, current_state
+from clients.messages import Duration, Header, JointState
+from clients.ros import encode
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
 from service.wire import EvaluateRequest, PlanRequest, PlanResponse
 from service.wire.zenoh import PLAN_KEY, PR2_URDF_KEY, session_config, status_of
@@ -208,6 +209,50 @@ def controllers(endpoints: list[str], current: list[float], cli_args: list[str])
     return {"returncode": result.returncode, "stderr": result.stderr, "received": received, "joint_names": joint_names}
 
 
+def joint_states(wire: str, bad: int) -> dict[str, Any]:
+    """`current_state` in `wire` while another session publishes `bad` malformed messages on its key (then none: it
+    times out), then while it publishes one good ROS 2 shaped state: the error, the warnings logged, the state."""
+    warnings: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: warnings.append(record.getMessage())  # type: ignore[method-assign]
+    logging.getLogger("clients.executor").addHandler(handler)
+    keys = Keys.of("pr2", wire)  # type: ignore[arg-type]
+    here = endpoint(free_port())
+    listener = zenoh.open(session_config("peer", [here], []))
+    talker = zenoh.open(session_config("peer", [], [here]))
+    good = encode(wire, JointState(header=Header(stamp=Duration(secs=7, nsecs=9)), name=["a"], position=[0.5]))  # type: ignore[arg-type]
+    if wire == "json":
+        good = b'{"header": {"stamp": {"sec": 7, "nanosec": 9}}, "name": ["a"], "position": [0.5]}'
+    stop = threading.Event()
+
+    def talk(payload: bytes, count: int | None) -> None:
+        sent = 0
+        while not stop.wait(0.01) and (count is None or sent < count):
+            talker.put(keys.joint_states, payload)
+            sent += 1
+
+    try:
+        time.sleep(0.5)  # the sessions meet
+        bad_talker = threading.Thread(target=talk, args=(b"\x00\x01garbage", bad))
+        bad_talker.start()
+        try:
+            current_state(listener, keys, 1.0 + bad * 0.01)
+            error = ""
+        except TimeoutError as timeout:
+            error = str(timeout)
+        bad_talker.join()
+        good_talker = threading.Thread(target=talk, args=(good, None))
+        good_talker.start()
+        state = current_state(listener, keys, 10.0)
+        stop.set()
+        good_talker.join()
+    finally:
+        stop.set()
+        talker.close()
+        listener.close()
+    return {"error": error, "warnings": warnings, "state": state.model_dump(mode="json")}
+
+
 def across_restart(endpoints: list[str], plan: dict[str, Any], slow_plan: dict[str, Any]) -> dict[str, Any]:
     """A plan; once told on stdin (the planner is down by then), a plan that waits for the planner's restart,
     with how many times the client retried and the planners it saw before asking; once told again, a slow plan
@@ -238,6 +283,7 @@ SCENARIOS: dict[str, Callable[..., Any]] = {
         share_keys,
         urdf,
         controllers,
+        joint_states,
         across_restart,
     )
 }

@@ -11,7 +11,7 @@ import torch
 
 from clients import executor
 from clients.executor import OPEN, ExecutionError, Keys, Motion, arm_model, check_configuration, prepare
-from clients.messages import Duration, JointState, JointTrajectory
+from clients.messages import Duration, Header, JointState, JointTrajectory, PoseStamped
 from kinematics import PR2Arm
 from kinematics.pr2 import TORSO_LIFT_XYZ
 from service.runtime.planning import run_plan
@@ -122,15 +122,17 @@ def test_the_trajectory_goes_from_the_current_state_through_the_pre_handover_pos
     before, _ = ARM.forward(positions[stops[0]])
     np.testing.assert_allclose(before[:3, 3], handover[:3, 3] - MOTION.approach_m * handover[:3, 0], atol=1e-4)
     np.testing.assert_allclose(before[:3, :3], handover[:3, :3], atol=1e-3)
-    release = publications[1]
+    pose, release = publications[1:]
     assert (
         [p.key for p in publications]
-        == [Keys().arm, Keys().gripper]
+        == [Keys().arm, Keys().pose, Keys().gripper]
         == [
             "pr2/r_arm_controller/command",
+            "pr2/handover_pose",
             "pr2/r_gripper_controller/command",
         ]
     )
+    assert pose.after_s == 0.0 and pose.message == PoseStamped(header=Header(frame_id="world"), pose=plan.world_T_tool)
     assert release.message == OPEN and release.after_s == pytest.approx(times[-1] + MOTION.release_delay_s)
 
 

@@ -202,8 +202,12 @@ def test_a_dry_run_with_a_urdf_file_prints_the_commands_for_its_arm_model(planne
         "plan", *TINY_CLI, "--urdf", str(urdf), "--dry-run", "--current", *current, "--connect", planner.endpoint
     )
     assert result.returncode == 0, result.stderr
-    arm, gripper = TypeAdapter(list[Publication]).validate_json(result.stdout)
-    assert (arm.key, gripper.key) == ("pr2/r_arm_controller/command", "pr2/r_gripper_controller/command")
+    arm, pose, gripper = TypeAdapter(list[Publication]).validate_json(result.stdout)
+    assert (arm.key, pose.key, gripper.key) == (
+        "pr2/r_arm_controller/command",
+        "pr2/handover_pose",
+        "pr2/r_gripper_controller/command",
+    )
     assert isinstance(arm.message, JointTrajectory) and gripper.message == OPEN
     assert arm.message.joint_names == PR2Arm().joint_names and arm.message.points[0].positions == REST
     velocities = [abs(v) for point in arm.message.points for v in point.velocities]
