@@ -124,3 +124,12 @@ def cdr_decode(kind: str, data: bytes) -> dict[str, Any]:
         raise ValueError(kind)
     r.done()
     return value
+
+
+def without_seq(value: Any) -> Any:
+    """The JSON form as ROS 2 has it: headers without `seq`."""
+    if isinstance(value, dict):
+        return {k: without_seq(v) for k, v in value.items() if k != "seq"}
+    if isinstance(value, list):
+        return [without_seq(v) for v in value]
+    return value

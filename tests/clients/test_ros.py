@@ -8,7 +8,6 @@ import json
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 from pydantic import ValidationError
@@ -25,7 +24,7 @@ from clients.messages import (
     Pr2GripperCommand,
 )
 from service.wire import Pose
-from tests.clients.decoders import cdr_decode, genpy_decode
+from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
 
 GRIPPER_MSG = (Path(ros.__file__).parent / "msg" / "Pr2GripperCommand.msg").read_text()
 STAMP = Duration(secs=1_700_000_000, nsecs=123)
@@ -54,15 +53,6 @@ MESSAGES = {
         header=Header(seq=9, stamp=STAMP), name=["a", "b"], position=[0.5, -1.5], velocity=[0.0, 0.1], effort=[]
     ),
 }
-
-
-def without_seq(value: Any) -> Any:
-    """The JSON form as ROS 2 has it: headers without `seq`."""
-    if isinstance(value, dict):
-        return {k: without_seq(v) for k, v in value.items() if k != "seq"}
-    if isinstance(value, list):
-        return [without_seq(v) for v in value]
-    return value
 
 
 def test_keys_are_the_bridges_mappings_of_the_topics():

@@ -1,0 +1,136 @@
+"""The client distribution (`clients/pyproject.toml`, `handover-clients`): the minimum Python of its code, its
+dependencies, and a fresh virtual environment of the newest Python here with only it installed, which plans against
+a running planner in every wire format; the payloads it writes decode, by decoders other than rosbags, to the values
+of the JSON form."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from clients import ros
+from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
+from tests.test_layout import ROOT
+from tests.test_packaging import GROUPS, names
+from tests.zenoh_live import Planner
+
+CLIENTS = tomllib.loads((ROOT / "clients" / "pyproject.toml").read_text())["project"]
+FORBIDDEN = {"torch", "pytorch-kinematics", "scipy", "matplotlib", "fastapi", "uvicorn"}
+REST = ["-0.5", "0.3", "-1.0", "-1.2", "0.5", "-0.8", "0.2"]
+TINY = ["--object", "mug", "-g", "shelf_right_upright", "--resolution", "0.05", "1.0", "--region", "1", "1", "2"]
+TINY += ["--orientations", "4", "--top-k", "1", "--current", *REST]
+KINDS = {"r_arm_controller/command": "JointTrajectory", "handover_pose": "PoseStamped"}
+KINDS["r_gripper_controller/command"] = "Pr2GripperCommand"
+
+
+def minimum_python(*paths: Path) -> str:
+    """The minimum Python 3 version vermin computes for the code under `paths` (e.g. "3.8")."""
+    result = subprocess.run(
+        [str(Path(sys.executable).with_name("vermin")), "--no-tips", "--violations", "-t=3.8-", *map(str, paths)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    found = re.search(r"Minimum required versions: (?:~2, )?([\d.]+)", result.stdout)
+    assert found, result.stdout + result.stderr
+    return found.group(1)
+
+
+def test_the_clients_code_is_python_3_8_source():
+    assert minimum_python(ROOT / "clients") == "3.8"
+
+
+def test_requires_python_is_the_minimum_of_everything_the_distribution_ships():
+    shipped = minimum_python(ROOT / "clients", ROOT / "service" / "wire")
+    assert CLIENTS["requires-python"] == f">={shipped}"
+
+
+def test_its_dependencies_are_the_base_groups_and_none_of_the_planners():
+    assert names(CLIENTS["dependencies"]) == names(GROUPS["base"])
+    assert not names(CLIENTS["dependencies"]) & FORBIDDEN
+
+
+def newest_python() -> Path:
+    """The newest CPython here: this one or one of pyenv's."""
+    found = {tuple(sys.version_info[:2]): Path(sys.executable)}
+    for python in (Path.home() / ".pyenv" / "versions").glob("3.*/bin/python3"):
+        version = tuple(int(part) for part in python.parents[1].name.split(".")[:2])
+        found[version] = python
+    return found[max(found)]
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv of the newest Python with the client distribution built from a copy of its sources."""
+    top = tmp_path_factory.mktemp("distribution")
+    source = top / "source"
+    shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
+    shutil.copytree(
+        ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    env = top / "venv"
+    subprocess.run([str(newest_python()), "-m", "venv", str(env)], check=True, timeout=120)
+    pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    subprocess.run([*pip, str(source / "clients")], check=True, timeout=600)
+    return env
+
+
+@pytest.fixture(scope="module")
+def planner() -> Iterator[Planner]:
+    running = Planner().start()
+    try:
+        yield running.wait_ready()
+    finally:
+        assert running.stop()
+
+
+def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
+    script = (
+        "import json, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http, clients.ros,"
+        " clients.zenoh, service.wire; print(json.dumps({'version': sys.version_info[:2],"
+        " 'modules': sorted(sys.modules), 'clients': clients.__file__,"
+        " 'installed': sorted(d.metadata['Name'].lower() for d in m.distributions())}))"
+    )
+    python = str(venv / "bin" / "python")  # run away from the repository, whose packages a `-c` would import
+    result = subprocess.run([python, "-c", script], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    found = json.loads(result.stdout)
+    newest = subprocess.run(
+        [str(newest_python()), "-c", "import sys; print(list(sys.version_info[:2]))"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert found["version"] == json.loads(newest.stdout)
+    assert found["clients"].startswith(str(venv))
+    assert "handover-clients" in found["installed"] and "handover-planner" not in found["installed"]
+    assert not FORBIDDEN & set(found["installed"]) and "torch" not in found["modules"]
+
+
+def test_a_fresh_venv_plans_a_dry_run_in_every_wire_whose_payloads_decode_to_the_json_values(venv, planner, tmp_path):
+    robot = venv / "bin" / "handover-robot"
+    for wire in ros.WIRES:
+        command = [str(robot), "plan", *TINY, "--dry-run", "--wire", wire, "--payloads", str(tmp_path / wire)]
+        result = subprocess.run([*command, "--connect", planner.endpoint], capture_output=True, text=True, timeout=120)
+        assert result.returncode == 0, result.stderr
+    json_form = {topic: json.loads((tmp_path / "json" / "pr2" / topic).read_bytes()) for topic in KINDS}
+    ros1_files = {
+        path: KINDS["/".join(path.relative_to(tmp_path / "ros1").parts[2:])]
+        for path in (tmp_path / "ros1").rglob("*")
+        if path.is_file()
+    }
+    assert len(ros1_files) == len(KINDS)
+    decoded = genpy_decode(ros1_files, (ROOT / "clients" / "msg" / "Pr2GripperCommand.msg").read_text())
+    for path, kind in ros1_files.items():
+        topic = "/".join(path.relative_to(tmp_path / "ros1").parts[2:])
+        assert decoded[str(path)]["value"] == json_form[topic], kind
+    for topic, kind in KINDS.items():
+        assert cdr_decode(kind, (tmp_path / "ros2" / topic).read_bytes()) == without_seq(json_form[topic]), kind
