@@ -154,6 +154,27 @@ def plan(
 
 
 @robot_app.command()
+def ros1(
+    connect: Connect = None,
+    mode: Mode = "peer",
+    approach: Annotated[float, typer.Option(min=0.0, help="Pre-handover back-off of the tool, metres.")] = 0.1,
+    velocity_scale: Annotated[float, typer.Option(min=0.01, max=1.0, help="Fraction of the velocity limits.")] = 0.5,
+    pull_effort: Annotated[
+        float, typer.Option(min=0.0, help="Newtons of change in the gripper's effort that count as the person's pull.")
+    ] = 5.0,
+    pull_timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the pull at the handover.")] = 30.0,
+    timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for a plan.")] = 60.0,
+) -> None:
+    """Run the ROS 1 node `handover_robot` (needs rospy): plan requests on ~request (std_msgs/String, a PlanRequest
+    as JSON), the trajectory to r_arm_controller, the gripper opened on the person's pull; see docs/robot.md."""
+    from clients.executor import Motion
+    from clients.ros1_node import Release, run
+
+    motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
+    run(connect or [DEFAULT_ENDPOINT], mode, motion, Release(pull_effort, pull_timeout), timeout)
+
+
+@robot_app.command()
 def planners(connect: Connect = None, mode: Mode = "peer") -> None:
     """List the planners running now (their zenoh liveliness tokens), one instance a line."""
     from clients.zenoh import ZenohClient

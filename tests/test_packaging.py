@@ -33,6 +33,11 @@ INSTALLS = {
 }
 
 
+# ROS 1's Python libraries come with ROS (Noetic, or Debian's python3-rospy and message packages), not from PyPI:
+# the ROS 1 node (clients.ros1_node) imports them only when it runs.
+ROS = {"rospy", "genpy", "std_msgs", "sensor_msgs", "trajectory_msgs", "geometry_msgs"}
+
+
 def names(requirements: list[str]) -> set[str]:
     """Distribution names of requirement strings (extras of this project itself left out)."""
     found = {re.split(r"[\s\[<>=!~;]", r, maxsplit=1)[0].lower().replace("_", "-") for r in requirements}
@@ -48,7 +53,7 @@ def distributions(layers: set[str]) -> set[str]:
         if n != "service" and layer(n) in layers
         for t in imports(n, path)
     }
-    third = top - set(sys.stdlib_module_names) - {"kinematics", "service", "clients", "__future__"}
+    third = top - set(sys.stdlib_module_names) - {"kinematics", "service", "clients", "__future__"} - ROS
     return {d.lower().replace("_", "-") for module in third for d in provided.get(module, [module])}
 
 

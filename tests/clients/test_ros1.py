@@ -1,0 +1,79 @@
+"""The ROS 1 node end to end: a real roscore on loopback, a planner over zenoh, `handover-robot ros1`, and a stand-in
+for the PR2's controllers (Debian's rospy) that records what it receives and pulls on the gripper."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from clients.executor import OPEN
+from tests.clients.decoders import DEBIAN_PYTHON
+from tests.test_layout import ROOT
+from tests.zenoh_live import TINY_PLAN, Planner, free_port
+
+REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
+NODE = "import sys; sys.path.append('/usr/lib/python3/dist-packages'); from clients.cli import robot_app; robot_app()"
+
+
+@pytest.fixture(scope="module")
+def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+    """A roscore of its own on a free loopback port, and the environment that reaches it."""
+    port = free_port()
+    env = {**os.environ, "ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1"}
+    env["ROS_HOME"] = str(tmp_path_factory.mktemp("ros_home"))
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while subprocess.run(["rosnode", "list"], env=env, capture_output=True, timeout=30).returncode != 0:
+            assert core.poll() is None and time.monotonic() < deadline, "roscore did not start"
+            time.sleep(0.5)
+        yield env
+    finally:
+        core.terminate()
+        core.wait(30)
+
+
+@pytest.fixture(scope="module")
+def planner() -> Iterator[Planner]:
+    running = Planner().start()
+    try:
+        yield running.wait_ready()
+    finally:
+        assert running.stop()
+
+
+def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, planner):
+    pull_delay = 1.5
+    node = subprocess.Popen(
+        [sys.executable, "-c", NODE, "ros1", "--connect", planner.endpoint, "--velocity-scale", "1.0",
+         "--pull-effort", "5", "--pull-timeout", "20"],
+        env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        stand_in = subprocess.run(
+            [DEBIAN_PYTHON, "tests/clients/ros1_controller.py", json.dumps(TINY_PLAN), json.dumps(REST),
+             str(pull_delay)],
+            env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    finally:
+        node.terminate()
+        output, _ = node.communicate(timeout=30)
+    assert stand_in.returncode == 0, stand_in.stderr
+    seen = json.loads(stand_in.stdout.splitlines()[-1])
+    events = [s["event"] for s in seen["status"]]
+    assert "gripper" in seen, (events, seen["status"], output[-3000:])
+    trajectory = seen["trajectory"]
+    assert trajectory["joint_names"][0] == "r_shoulder_pan_joint" and len(trajectory["joint_names"]) == 7
+    assert trajectory["points"][0]["positions"] == REST and trajectory["points"][0]["time_from_start"] == 0.0
+    assert seen["pose"]["frame_id"] == "world"
+    assert {"position": seen["gripper"]["position"], "max_effort": seen["gripper"]["max_effort"]} == OPEN.model_dump()
+    assert seen["pull_at"] is not None and seen["gripper"]["at"] >= seen["pull_at"], (
+        "the gripper opened before the pull"
+    )
+    assert events[-2:] == ["moving", "released"]
