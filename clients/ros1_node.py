@@ -22,6 +22,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
@@ -32,6 +33,9 @@ from clients.messages import JointControllerState, JointState
 from clients.zenoh import ZenohClient
 from service.wire import PlanRequest
 
+PACKAGE = str(
+    Path(__file__).with_name("ros1")
+)  # the ROS package `handover_clients` (its launch file), for ROS_PACKAGE_PATH
 TOPICS = {
     "joint_states": "/joint_states",
     "arm": "/r_arm_controller/command",

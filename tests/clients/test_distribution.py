@@ -94,9 +94,12 @@ def planner() -> Iterator[Planner]:
 
 def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
     script = (
-        "import json, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http, clients.ros,"
-        " clients.zenoh, service.wire; print(json.dumps({'version': sys.version_info[:2],"
+        "import json, os, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http,"
+        " clients.ros,"
+        " clients.ros1_node, clients.zenoh, service.wire; print(json.dumps({'version': sys.version_info[:2],"
         " 'modules': sorted(sys.modules), 'clients': clients.__file__,"
+        " 'node': os.access(clients.ros1_node.PACKAGE + '/scripts/handover_robot', os.X_OK),"
+        " 'launch': os.path.isfile(clients.ros1_node.PACKAGE + '/launch/handover_robot.launch'),"
         " 'installed': sorted(d.metadata['Name'].lower() for d in m.distributions())}))"
     )
     python = str(venv / "bin" / "python")  # run away from the repository, whose packages a `-c` would import
@@ -110,7 +113,7 @@ def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
         timeout=60,
     )
     assert found["version"] == json.loads(newest.stdout)
-    assert found["clients"].startswith(str(venv))
+    assert found["clients"].startswith(str(venv)) and found["node"] and found["launch"]
     assert "handover-clients" in found["installed"] and "handover-planner" not in found["installed"]
     assert not FORBIDDEN & set(found["installed"]) and "torch" not in found["modules"]
 

@@ -1,5 +1,6 @@
-"""The ROS 1 node end to end: a real roscore on loopback, a planner over zenoh, `handover-robot ros1`, and a stand-in
-for the PR2's controllers (Debian's rospy) that records what it receives and pulls on the gripper."""
+"""The ROS 1 node end to end: a real roscore on loopback, a planner over zenoh, the node started by roslaunch from
+its launch file, and a stand-in for the PR2's controllers (Debian's rospy) that records what it receives and pulls
+on the gripper."""
 
 from __future__ import annotations
 
@@ -9,16 +10,17 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
 from clients.executor import OPEN
+from clients.ros1_node import PACKAGE
 from tests.clients.decoders import DEBIAN_PYTHON
 from tests.test_layout import ROOT
 from tests.zenoh_live import TINY_PLAN, Planner, free_port
 
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
-NODE = "import sys; sys.path.append('/usr/lib/python3/dist-packages'); from clients.cli import robot_app; robot_app()"
 
 
 @pytest.fixture(scope="module")
@@ -50,10 +52,14 @@ def planner() -> Iterator[Planner]:
 
 def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, planner):
     pull_delay = 1.5
+    # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package on ROS_PACKAGE_PATH, and the Python
+    # with the client distribution first on PATH (the node's script runs `python3`).
+    env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": PACKAGE}
+    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
     node = subprocess.Popen(
-        [sys.executable, "-c", NODE, "ros1", "--connect", planner.endpoint, "--velocity-scale", "1.0",
-         "--pull-effort", "5", "--pull-timeout", "20"],
-        env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={planner.endpoint}",
+         "velocity_scale:=1.0", "pull_effort:=5", "pull_timeout:=20"],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
         stand_in = subprocess.run(
