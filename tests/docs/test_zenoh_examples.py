@@ -20,7 +20,7 @@ ZENOH = (DOCS / "zenoh.md").read_text()
 ROBOT = (DOCS / "robot.md").read_text()
 README_ZENOH = commands(block_after(README.read_text(), "**zenoh**", "bash"))
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
-KEYS = ["pr2/r_arm_controller/command", "pr2/r_gripper_controller/command"]
+KEYS = ["pr2/r_arm_controller/command", "pr2/handover_pose", "pr2/r_gripper_controller/command"]
 
 
 @pytest.fixture(scope="module")
