@@ -11,12 +11,13 @@ or ROS 2 bytes), or are printed and written to files, in a dry run.
   `r_gripper_tool_frame`), solved by damped least squares from the handover configuration with the arm's forward
   kinematics here, so that the last stretch is a short straight approach to the person, not a sweep (half or a
   quarter of `approach_m` where the joint limits allow no more; ExecutionError if they allow none).
-- Time scaling: each segment (current state -> pre-handover -> handover) is a minimum-jerk (quintic) profile in
-  joint space from rest to rest, as short as lets every joint stay within `velocity_scale` of its velocity limit
-  and `acceleration` (the URDF gives no acceleration limits); continuous joints go the short way round.
+- Time parametrisation: each segment (current state -> pre-handover -> handover) is ruckig's time-optimal,
+  jerk-limited profile in joint space from rest to rest, every joint within `velocity_scale` of its velocity limit,
+  `acceleration` and `jerk` (the URDF gives no acceleration limits), all arriving together; continuous joints go the
+  short way round.
 - The gripper opens (`Pr2GripperCommand`, 8 cm, no effort limit) `release_delay_s` after the arm arrives.
 
-There is no collision checking: the executor knows nothing of the scene. numpy only, no torch.
+There is no collision checking: the executor knows nothing of the scene. numpy and ruckig, no torch.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import ruckig
 import zenoh
 
 from clients import ros
@@ -50,8 +52,7 @@ from service.wire import Plan, Strict
 ROOT, TIP = "torso_lift_link", "r_gripper_tool_frame"  # the right arm's chain in the PR2's URDF
 LIMIT_SLACK = 1e-6
 MAX_BACK_OFF_CHANGE = 1.0  # rad: a pre-handover configuration farther from the handover one is no short approach
-# Peaks of the minimum-jerk profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: ds/dtau 15/8, d2s/dtau2 10/sqrt(3).
-PEAK_VELOCITY, PEAK_ACCELERATION = 1.875, 10 / math.sqrt(3)
+UNLIMITED = 1e3  # rad/s: ruckig's velocity limit of a joint whose URDF gives none
 OPEN = Pr2GripperCommand(position=0.08, max_effort=-1.0)
 # The ROS topics of the robot side (in the order of `Keys`' fields) and their messages.
 TOPICS = (
@@ -70,11 +71,13 @@ class ExecutionError(ClientError, ValueError):
 @dataclass(frozen=True)
 class Motion:
     """How the arm moves: the pre-handover back-off (m), the fraction of each joint's velocity limit, the
-    acceleration limit of every joint (rad/s^2), the spacing of trajectory points (s) and the gripper's wait (s)."""
+    acceleration (rad/s^2) and jerk (rad/s^3) limits of every joint, the spacing of trajectory points (s) and the
+    gripper's wait (s)."""
 
     approach_m: float = 0.1
     velocity_scale: float = 0.5
     acceleration: float = 2.0
+    jerk: float = 10.0
     point_spacing_s: float = 0.1
     release_delay_s: float = 1.0
 
@@ -174,29 +177,36 @@ def pre_handover(arm: Chain, q: np.ndarray, approach_m: float) -> np.ndarray:
 
 
 def _segment(arm: Chain, start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> list[JointTrajectoryPoint]:
-    """Minimum-jerk points from `start` (excluded) to `end` (continuous joints the short way), times from `t0`."""
+    """Points from `start` (excluded) to `end` (continuous joints the short way), at rest at both, times from `t0`:
+    ruckig's time-optimal profile within the velocity, acceleration and jerk limits, every joint arriving together."""
     delta = np.where(arm.continuous, wrap(arm, end - start), end - start)
-    distance = np.abs(delta)
-    duration = float(
-        max(
-            (PEAK_VELOCITY * distance / (motion.velocity_scale * arm.velocity_limits)).max(),
-            np.sqrt(PEAK_ACCELERATION * distance / motion.acceleration).max(),
-        )
-    )
-    if duration == 0.0:
+    if not delta.any():
         return []
+    target = start + delta
+    velocity = motion.velocity_scale * arm.velocity_limits
+    inputs = ruckig.InputParameter(arm.dof)
+    inputs.current_position, inputs.target_position = start.tolist(), target.tolist()
+    inputs.max_velocity = np.where(np.isfinite(velocity), velocity, UNLIMITED).tolist()
+    inputs.max_acceleration = [motion.acceleration] * arm.dof
+    inputs.max_jerk = [motion.jerk] * arm.dof
+    profile = ruckig.Trajectory(arm.dof)
+    result = ruckig.Ruckig(arm.dof).calculate(inputs, profile)
+    if result != ruckig.Result.Working:
+        raise ExecutionError(f"no trajectory from {start.tolist()} to {target.tolist()}: ruckig's {result}")
+    duration = profile.duration
     steps = max(1, math.ceil(duration / motion.point_spacing_s - 1e-9))
     points = []
-    for tau in np.arange(1, steps + 1) / steps:
-        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-        ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration
-        dds = (60 * tau - 180 * tau**2 + 120 * tau**3) / duration**2
+    for step in range(1, steps + 1):
+        if step == steps:  # at rest exactly where the segment ends
+            positions, velocities, accelerations = target.tolist(), [0.0] * arm.dof, [0.0] * arm.dof
+        else:
+            positions, velocities, accelerations = profile.at_time(step * duration / steps)
         points.append(
             JointTrajectoryPoint(
-                positions=(start + s * delta).tolist(),
-                velocities=(ds * delta).tolist(),
-                accelerations=(dds * delta).tolist(),
-                time_from_start=Duration.from_seconds(t0 + tau * duration),
+                positions=list(positions),
+                velocities=list(velocities),
+                accelerations=list(accelerations),
+                time_from_start=Duration.from_seconds(t0 + step * duration / steps),
             )
         )
     return points

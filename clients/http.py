@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, Literal, TypeVar
+from typing import Generic, List, Literal, TypeVar
 from urllib.parse import quote
 
 import anyio
@@ -67,7 +67,7 @@ def model(cls: type[M]) -> Callable[[httpx.Response], M]:
     return lambda response: cls.model_validate_json(response.content)
 
 
-SUMMARIES = TypeAdapter(list[ObjectSummary])
+SUMMARIES = TypeAdapter(List[ObjectSummary])  # typing.List: run-time generics of builtins need Python 3.9
 
 
 def text(response: httpx.Response) -> str:
