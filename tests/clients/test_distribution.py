@@ -11,7 +11,6 @@ import shutil
 import subprocess
 import sys
 import tomllib
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -20,7 +19,6 @@ from clients import ros
 from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
 from tests.test_layout import ROOT
 from tests.test_packaging import GROUPS, names
-from tests.zenoh_live import Planner
 
 CLIENTS = tomllib.loads((ROOT / "clients" / "pyproject.toml").read_text())["project"]
 FORBIDDEN = {"torch", "pytorch-kinematics", "scipy", "matplotlib", "fastapi", "uvicorn"}
@@ -83,15 +81,6 @@ def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return env
 
 
-@pytest.fixture(scope="module")
-def planner() -> Iterator[Planner]:
-    running = Planner().start()
-    try:
-        yield running.wait_ready()
-    finally:
-        assert running.stop()
-
-
 def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
     script = (
         "import json, os, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http,"
@@ -118,11 +107,15 @@ def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
     assert not FORBIDDEN & set(found["installed"]) and "torch" not in found["modules"]
 
 
-def test_a_fresh_venv_plans_a_dry_run_in_every_wire_whose_payloads_decode_to_the_json_values(venv, planner, tmp_path):
+def test_a_fresh_venv_plans_a_dry_run_in_every_wire_whose_payloads_decode_to_the_json_values(
+    venv, shared_planner, tmp_path
+):
     robot = venv / "bin" / "handover-robot"
     for wire in ros.WIRES:
         command = [str(robot), "plan", *TINY, "--dry-run", "--wire", wire, "--payloads", str(tmp_path / wire)]
-        result = subprocess.run([*command, "--connect", planner.endpoint], capture_output=True, text=True, timeout=120)
+        result = subprocess.run(
+            [*command, "--connect", shared_planner.endpoint], capture_output=True, text=True, timeout=120
+        )
         assert result.returncode == 0, result.stderr
     json_form = {topic: json.loads((tmp_path / "json" / "pr2" / topic).read_bytes()) for topic in KINDS}
     ros1_files = {

@@ -18,7 +18,7 @@ from clients.executor import OPEN
 from clients.ros1_node import PACKAGE
 from tests.clients.decoders import DEBIAN_PYTHON
 from tests.test_layout import ROOT
-from tests.zenoh_live import TINY_PLAN, Planner, free_port
+from tests.zenoh_live import TINY_PLAN, free_port
 
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
 
@@ -41,23 +41,14 @@ def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]
         core.wait(30)
 
 
-@pytest.fixture(scope="module")
-def planner() -> Iterator[Planner]:
-    running = Planner().start()
-    try:
-        yield running.wait_ready()
-    finally:
-        assert running.stop()
-
-
-def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, planner):
+def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, shared_planner):
     pull_delay = 1.5
     # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package on ROS_PACKAGE_PATH, and the Python
     # with the client distribution first on PATH (the node's script runs `python3`).
     env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": PACKAGE}
     env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
     node = subprocess.Popen(
-        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={planner.endpoint}",
+        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={shared_planner.endpoint}",
          "velocity_scale:=1.0", "pull_effort:=5", "pull_timeout:=20"],
         env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
