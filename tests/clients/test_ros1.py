@@ -1,0 +1,76 @@
+"""The ROS 1 node end to end: a real roscore on loopback, a planner over zenoh, the node started by roslaunch from
+its launch file, and a stand-in for the PR2's controllers (Debian's rospy) that records what it receives and pulls
+on the gripper."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from clients.executor import OPEN
+from clients.ros1_node import PACKAGE
+from tests.clients.decoders import DEBIAN_PYTHON
+from tests.test_layout import ROOT
+from tests.zenoh_live import TINY_PLAN, free_port
+
+REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
+
+
+@pytest.fixture(scope="module")
+def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+    """A roscore of its own on a free loopback port, and the environment that reaches it."""
+    port = free_port()
+    env = {**os.environ, "ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1"}
+    env["ROS_HOME"] = str(tmp_path_factory.mktemp("ros_home"))
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while subprocess.run(["rosnode", "list"], env=env, capture_output=True, timeout=30).returncode != 0:
+            assert core.poll() is None and time.monotonic() < deadline, "roscore did not start"
+            time.sleep(0.5)
+        yield env
+    finally:
+        core.terminate()
+        core.wait(30)
+
+
+def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, shared_planner):
+    pull_delay = 1.5
+    # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package on ROS_PACKAGE_PATH, and the Python
+    # with the client distribution first on PATH (the node's script runs `python3`).
+    env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": PACKAGE}
+    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
+    node = subprocess.Popen(
+        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={shared_planner.endpoint}",
+         "velocity_scale:=1.0", "pull_effort:=5", "pull_timeout:=20"],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        stand_in = subprocess.run(
+            [DEBIAN_PYTHON, "tests/clients/ros1_controller.py", json.dumps(TINY_PLAN), json.dumps(REST),
+             str(pull_delay)],
+            env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    finally:
+        node.terminate()
+        output, _ = node.communicate(timeout=30)
+    assert stand_in.returncode == 0, stand_in.stderr
+    seen = json.loads(stand_in.stdout.splitlines()[-1])
+    events = [s["event"] for s in seen["status"]]
+    assert "gripper" in seen, (events, seen["status"], output[-3000:])
+    trajectory = seen["trajectory"]
+    assert trajectory["joint_names"][0] == "r_shoulder_pan_joint" and len(trajectory["joint_names"]) == 7
+    assert trajectory["points"][0]["positions"] == REST and trajectory["points"][0]["time_from_start"] == 0.0
+    assert seen["pose"]["frame_id"] == "world"
+    assert {"position": seen["gripper"]["position"], "max_effort": seen["gripper"]["max_effort"]} == OPEN.model_dump()
+    assert seen["pull_at"] is not None and seen["gripper"]["at"] >= seen["pull_at"], (
+        "the gripper opened before the pull"
+    )
+    assert events[-2:] == ["moving", "released"]
