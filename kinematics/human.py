@@ -13,6 +13,7 @@ import math
 
 import torch
 
+from kinematics.bodies import human_body
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
 from kinematics.solution import IKSolution
@@ -136,7 +137,11 @@ class HumanArm(SerialArm):
                 rpy=(0.0, math.pi / 2, mirror * math.pi / 2),
             )
         )
-        super().__init__(emit_urdf(f"human_{side}_arm", links[0], specs), f"{prefix}palm", links[0])
+        body, geometry = human_body(
+            side, self.stature, self.upper_arm, self.forearm, self.hand, self.shoulder_height, self.shoulder_width
+        )
+        urdf = emit_urdf(f"human_{side}_arm", links[0], specs + body, geometry)
+        super().__init__(urdf, f"{prefix}palm", links[0])
         self.geometry = SRSGeometry(self.upper_arm, self.forearm, SIGNS[side], self.joint_limits)
         self.rest = torch.tensor([math.radians(v) for v in REST_DEG], dtype=torch.float64) if rest is None else rest
         self.weights = torch.tensor(WEIGHTS, dtype=torch.float64) if weights is None else weights

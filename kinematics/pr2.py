@@ -6,6 +6,7 @@ import math
 
 import torch
 
+from kinematics.bodies import pr2_body
 from kinematics.chain import SerialArm
 from kinematics.numeric_ik import solve_numeric
 from kinematics.solution import IKSolution
@@ -48,7 +49,8 @@ class PR2Arm(SerialArm):
         specs.append(
             JointSpec("r_gripper_tool_joint", parent, "r_gripper_tool_frame", "fixed", xyz=(TOOL_OFFSET, 0.0, 0.0))
         )
-        super().__init__(emit_urdf("pr2_right_arm", "base_link", specs), "r_gripper_tool_frame", "base_link")
+        urdf = emit_urdf("pr2_right_arm", "base_link", specs, pr2_body())
+        super().__init__(urdf, "r_gripper_tool_frame", "base_link")
         # The pan axis and the farthest the tool gets from it (every link offset after the pan, stretched out).
         pan_xyz = [a + b for a, b in zip((x, y, z + torso), SHOULDER_XYZ, strict=True)]
         self.pan_position = torch.tensor(pan_xyz, dtype=torch.float64)
