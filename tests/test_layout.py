@@ -23,6 +23,8 @@ ALLOWED = {
     "service.http": {"kinematics", "service.errors", "service.runtime", "service.wire"},
     "service.zenoh": {"service.errors", "service.runtime", "service.wire"},
     "service.studies": {"kinematics", "service.core", "service.runtime", "service.wire"},
+    # The viewer plans through the runtime or over HTTP (clients); only the CLI imports it, never the server.
+    "service.viewer": {"kinematics", "service.errors", "service.runtime", "service.studies", "service.wire", "clients"},
     "service.cli": {
         "kinematics",
         "service.errors",
@@ -32,6 +34,7 @@ ALLOWED = {
         "service.http",
         "service.zenoh",
         "service.studies",
+        "service.viewer",
     },
     "clients": {"service.wire"},
 }
@@ -43,6 +46,7 @@ FORBIDDEN = {
     "service.core": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
     "service.wire": (WEB - {"zenoh"}) | {"torch", "numpy", "pytorch_kinematics", "yaml", "scipy", "matplotlib"},
     "service.runtime": {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "scipy", "matplotlib"},
+    "service.viewer": {"fastapi", "starlette", "uvicorn", "zenoh", "prometheus_client"},
     "clients": {"torch", "pytorch_kinematics", "scipy", "matplotlib", "fastapi", "uvicorn", "yaml"},
 }
 
@@ -140,5 +144,6 @@ def test_the_checks_find_edges_against_the_layering_and_cycles():
         "service.runtime.catalog",
     ]
     assert against("service.http.app", {"service.zenoh.bridge"}) == ["service.zenoh.bridge"]
+    assert against("service.runtime.service", {"service.viewer.app"}) == ["service.viewer.app"]
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None

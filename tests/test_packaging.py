@@ -30,6 +30,7 @@ INSTALLS = {
         ("base", "server"),
     ),
     "studies": ({"service.studies"}, ("base", "server", "studies")),
+    "viewer": ({"service.viewer"}, ("base", "server", "studies", "viewer")),
 }
 
 

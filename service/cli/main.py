@@ -172,3 +172,47 @@ def objects(as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")]
         typer.echo(json.dumps([s.model_dump() for s in summaries], indent=2))
     else:
         typer.echo(objects_table(summaries))
+
+
+@app.command()
+def view(
+    obj: Annotated[str, typer.Argument(metavar="OBJECT", help="A built-in object (see `handover objects`).")] = "mug",
+    goal: Annotated[str | None, typer.Option("--goal", "-g", help="A goal of the object.")] = None,
+    metric: Annotated[Metric | None, typer.Option(help=help_of(PlanRequest, "metric"))] = None,
+    resolution: Resolution = None,
+    region: Region = None,
+    orientations: Orientations = None,
+    top_k: TopK = None,
+    url: Annotated[str | None, typer.Option(help="Plan on the service at this URL instead of in-process.")] = None,
+    host: Annotated[str, typer.Option(help="Address the viewer listens on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="Port of the viewer.")] = 8080,
+    open_browser: Annotated[bool, typer.Option("--open", help="Open the viewer in the default browser.")] = False,
+) -> None:
+    """Show plans in 3D in the browser: the person, the PR2, the object at the handover and at the goal, the
+    person's configurations; choose the object, goal, metric, rank and grasp (docs/viewer.md)."""
+    from service.runtime.threads import configure
+
+    configure()  # before the planner loads torch
+    from service.errors import HandoverError
+    from service.viewer.app import Viewer
+    from service.viewer.sources import LocalSource, PlanSource, RemoteSource
+    from service.wire.fields import plan_request
+
+    try:
+        request = plan_request(
+            obj,
+            [goal] if goal else None,
+            resolution,
+            counts=region,
+            orientations=orientations,
+            **set_fields(metric=metric, top_k=top_k),
+        )
+        source: PlanSource = LocalSource() if url is None else RemoteSource(url)
+        viewer = Viewer(source, request, host=host, port=port)
+    except ValueError as error:
+        raise typer.BadParameter(str(error)) from error
+    except (HandoverError, OSError) as error:
+        typer.echo(f"Error: {error}", err=True)
+        raise typer.Exit(1) from error
+    typer.echo(f"Handover viewer on {viewer.url} (Ctrl-C to stop)", err=True)
+    viewer.serve_forever(open_browser)
