@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import math
+from xml.etree import ElementTree as ET
 
 import pytorch_kinematics as pk
 import torch
 from pytorch_kinematics.urdf_parser_py.urdf import URDF
 
 from kinematics.se3 import check_configurations
+
+
+def kinematic_urdf(urdf: str) -> bytes:
+    """The URDF without its links' visual, collision and inertial elements: what forward kinematics needs, which
+    pytorch-kinematics parses in a fraction of the time it takes over the bodies."""
+    try:
+        robot = ET.fromstring(urdf)
+    except ET.ParseError as error:
+        raise ValueError(f"urdf: not well-formed XML: {error}") from error
+    for link in robot.iter("link"):
+        for element in [e for e in link if e.tag in ("visual", "collision", "inertial")]:
+            link.remove(element)
+    return ET.tostring(robot)
 
 
 class SerialArm:
@@ -23,9 +37,10 @@ class SerialArm:
         self.root = root
         self.tip = tip
         self._chains: dict[torch.dtype, pk.SerialChain] = {}
+        self._kinematic = kinematic_urdf(urdf)
         try:
-            joints = {j.name: j for j in URDF.from_xml_string(urdf.encode()).joints}
-            names = pk.build_serial_chain_from_urdf(urdf.encode(), tip, root).get_joint_parameter_names()
+            joints = {j.name: j for j in URDF.from_xml_string(self._kinematic).joints}
+            names = pk.build_serial_chain_from_urdf(self._kinematic, tip, root).get_joint_parameter_names()
         except Exception as error:  # the parsers raise assorted types; report them as one
             raise ValueError(f"urdf: cannot build a chain from {root!r} to {tip!r}: {error}") from error
         moving = [joints[name] for name in names]
@@ -48,7 +63,7 @@ class SerialArm:
         Its `low`/`high` are replaced by the exact limits: the library reads a continuous joint's as (0, 0).
         """
         if dtype not in self._chains:
-            chain = pk.build_serial_chain_from_urdf(self.urdf.encode(), self.tip, self.root).to(dtype=dtype)
+            chain = pk.build_serial_chain_from_urdf(self._kinematic, self.tip, self.root).to(dtype=dtype)
             chain.low = self.joint_limits[:, 0].to(dtype)
             chain.high = self.joint_limits[:, 1].to(dtype)
             self._chains[dtype] = chain

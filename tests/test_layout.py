@@ -24,7 +24,15 @@ ALLOWED = {
     "service.zenoh": {"service.errors", "service.runtime", "service.wire"},
     "service.studies": {"kinematics", "service.core", "service.runtime", "service.wire"},
     # The viewer plans through the runtime or over HTTP (clients); only the CLI imports it, never the server.
-    "service.viewer": {"kinematics", "service.errors", "service.runtime", "service.studies", "service.wire", "clients"},
+    "service.viewer": {
+        "kinematics",
+        "service.errors",
+        "service.core",
+        "service.runtime",
+        "service.studies",
+        "service.wire",
+        "clients",
+    },
     "service.cli": {
         "kinematics",
         "service.errors",

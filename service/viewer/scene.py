@@ -4,10 +4,12 @@ configurations as coloured line segments, and the person's grasp of a plan with 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import torch
 
+from service.core.scene import Person
 from service.runtime.poses import matrix_to_pose
 from service.runtime.problems import person, robot
 from service.wire import Configuration, EvaluateResponse, GraspChoice, PersonSpec, Plan, Pose, RobotSpec
@@ -35,9 +37,15 @@ def matrix_placement(a_T_b: torch.Tensor) -> Placement:
     return placement(matrix_to_pose(a_T_b))
 
 
+@cache
+def _person(spec: PersonSpec) -> Person:
+    """The person a spec describes, with their arm's kinematics built once."""
+    return person(spec)
+
+
 def world_T_shoulder(spec: PersonSpec) -> Placement:
     """Where the person's arm (the human URDF's root) is in `world`."""
-    return matrix_placement(person(spec).world_T_shoulder)
+    return matrix_placement(_person(spec).world_T_shoulder)
 
 
 def world_T_base(spec: RobotSpec) -> Placement:
@@ -59,7 +67,7 @@ def arm_segments(spec: PersonSpec, configurations: list[Configuration]) -> tuple
     [N * (L - 1), 2, 3] and colours by probability [N * (L - 1), 2, 3]."""
     if not configurations:
         raise ValueError("configurations: expected at least one")
-    who = person(spec)
+    who = _person(spec)
     q = torch.tensor([c.q for c in configurations], dtype=torch.float64)
     links = who.arm.link_positions(q)  # [N, L, 3] in the shoulder frame
     world_T_shoulder = who.world_T_shoulder

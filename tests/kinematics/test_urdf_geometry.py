@@ -12,8 +12,9 @@ import torch
 import urchin
 import yourdfpy
 
-from kinematics import HumanArm, PR2Arm
+from kinematics import HumanArm, PR2Arm, SerialArm
 from kinematics.bodies import BODY_MASS_INDEX
+from kinematics.chain import kinematic_urdf
 from kinematics.urdf import JointSpec, LinkGeometry, Shape, capsule, emit_urdf, inertial
 from tests.conftest import random_configurations
 
@@ -139,3 +140,12 @@ def test_bad_geometry_is_refused_with_the_problem_named():
     ball = LinkGeometry((Shape("sphere", (0.1,)),), 1.0, "m", (1, 1, 1, 1))
     with pytest.raises(ValueError, match=r"links that are not in the tree: \['elsewhere'\]"):
         emit_urdf("x", "root", [JointSpec("j", "root", "a", "fixed")], {"elsewhere": ball})
+
+
+def test_the_kinematics_are_built_from_the_urdf_without_its_bodies():
+    arm = HumanArm()
+    assert "<visual>" in arm.urdf
+    chain = kinematic_urdf(arm.urdf).decode()
+    assert "<visual>" not in chain and "<inertial>" not in chain and "right_shoulder_flexion" in chain
+    with pytest.raises(ValueError, match="urdf: not well-formed XML"):
+        SerialArm("<robot", tip="a", root="b")

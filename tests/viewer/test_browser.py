@@ -19,7 +19,7 @@ from playwright.sync_api import BrowserContext, ConsoleMessage, Page, sync_playw
 from service.viewer.app import Viewer
 from service.viewer.drawing import GOAL_COLOUR, OBJECT_COLOUR
 from service.viewer.sources import LocalSource
-from service.wire import PlanRequest, RegionSpec
+from service.wire import PlanRequest, RegionSpec, Resolution
 from tests.live import loopback_socket
 
 CHROMIUM = "/usr/bin/chromium"
@@ -36,8 +36,13 @@ ARGUMENTS = [
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
 ]
+# A small search (a coarse human grasp grid, few handover poses) with a goal.
 REQUEST = PlanRequest(
-    object="mug", goals=["shelf_right_upright"], top_k=3, region=RegionSpec(counts=(2, 2, 2), orientations=8)
+    object="mug",
+    goals=["shelf_right_upright"],
+    top_k=3,
+    region=RegionSpec(counts=(2, 2, 1), orientations=8),
+    human_resolution=Resolution(metres=0.05, radians=1.0),
 )
 SETTLE_MS = 2500  # for the software renderer to draw what the server sent
 
@@ -67,7 +72,7 @@ def browser(tmp_path_factory) -> Iterator[BrowserContext]:
     profile = tmp_path_factory.mktemp("chromium-profile")
     with sync_playwright() as playwright:
         context = playwright.chromium.launch_persistent_context(
-            profile, executable_path=CHROMIUM, args=ARGUMENTS, headless=True, viewport={"width": 1280, "height": 800}
+            profile, executable_path=CHROMIUM, args=ARGUMENTS, headless=True, viewport={"width": 1024, "height": 640}
         )
         yield context
         context.close()
