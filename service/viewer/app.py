@@ -72,8 +72,8 @@ class Viewer:
         self.urdfs = (source.human_urdf(base.person), source.pr2_urdf(base.robot))
         self.server = viser.ViserServer(host=host, port=port, label="Handover planner", verbose=False)
         self.server.scene.set_up_direction("+z")
-        self.server.initial_camera.position = (0.9, -2.6, 1.8)
-        self.server.initial_camera.look_at = (0.45, 0.0, 1.0)
+        self.server.initial_camera.position = (1.25, -2.3, 1.75)
+        self.server.initial_camera.look_at = (0.5, 0.05, 1.0)
         self.server.scene.add_grid("/floor", width=6.0, height=8.0, cell_size=0.25, position=(0.5, 0.0, 0.0))
         self.drawing = PlanDrawing(self.server, "/plan", base.person, base.robot, *self.urdfs)
         self.comparison: dict[str, PlanDrawing] = {}  # drawn the first time the metrics are compared
