@@ -19,7 +19,7 @@ from service.studies.drawing import draw_histogram
 from service.viewer.drawing import PlanDrawing
 from service.viewer.scene import person_choice
 from service.viewer.sources import PlanSource
-from service.wire import EvaluateRequest, EvaluateResponse, Metric, Plan, PlanRequest, PlanResponse, Pose
+from service.wire import EvaluateRequest, EvaluateResponse, Metric, Plan, PlanRequest, PlanResponse, Pose, Shape
 
 NO_GOAL = "(no goal)"
 METRICS: tuple[str, ...] = get_args(Metric)
@@ -175,7 +175,10 @@ class Viewer:
             self.rank.disabled = len(response.plans) < 2
             plan = response.plans[min(self.rank.value, len(response.plans)) - 1] if response.plans else None
             grasp = 0
-            if plan is not None:
+            self.histogram.visible = plan is not None
+            if plan is None:
+                self.drawing.visible = False
+            else:
                 self.grasp.max = max(len(plan.grasp_distribution), 2)
                 self.grasp.disabled = len(plan.grasp_distribution) < 2
                 grasp = min(self.grasp.value, len(plan.grasp_distribution)) - 1
@@ -184,7 +187,10 @@ class Viewer:
                 self.histogram.image = histogram_image(plan)
             self.summary.content = plan_summary(response, plan, grasp)
 
-    def _draw(self, drawing: PlanDrawing, request: PlanRequest, shapes, goal: Pose | None, rank: int, grasp: int):
+    def _draw(
+        self, drawing: PlanDrawing, request: PlanRequest, shapes: list[Shape], goal: Pose | None, rank: int, grasp: int
+    ) -> None:
+        """Draw the `rank`-th plan of `request` (the last if fewer), the person in its `grasp`-th likeliest grasp."""
         response = self.plan(request)
         if not response.plans:
             drawing.visible = False

@@ -64,19 +64,21 @@ class PlanDrawing:
         self.robot_grasp = scene.add_frame(f"{root}/robot_grasp", axes_length=0.08, axes_radius=0.004)
         self.configurations: viser.LineSegmentsHandle | None = None
         self.shapes: list[viser.SceneNodeHandle] = []
-        self.labels = [
-            scene.add_label(f"{root}/person/label", "person", position=(0.0, 0.0, 0.45)),
-            scene.add_label(f"{root}/robot/label", "PR2", position=(0.0, 0.0, 1.6)),
-            scene.add_label(f"{root}/object_at_handover/label", "handover", position=(0.0, 0.0, 0.15)),
-            scene.add_label(f"{root}/object_at_goal/label", "goal", position=(0.0, 0.0, 0.15)),
-        ]
+        self.drawn_shapes: list[Shape] | None = None
+        labels = [("person", "person", 0.45), ("robot", "PR2", 1.6)]
+        labels += [("object_at_handover", "handover", 0.15), ("object_at_goal", "goal", 0.15)]
+        for node, text, height in labels:
+            scene.add_label(f"{root}/{node}/label", text, position=(0.0, 0.0, height))
         if title is not None:
-            self.labels.append(scene.add_label(f"{root}/title", title, position=(0.5, 0.0, 2.1)))
+            scene.add_label(f"{root}/title", title, position=(0.5, 0.0, 2.1))
         self.robot_q: list[float] | None = None
         self.person_q: list[float] | None = None
 
     def set_object(self, shapes: list[Shape]) -> None:
-        """Draw the object's shapes at the handover and, fainter, at the goal."""
+        """Draw the object's shapes at the handover and, fainter, at the goal (again only if they changed)."""
+        if shapes == self.drawn_shapes:
+            return
+        self.drawn_shapes = shapes
         for handle in self.shapes:
             handle.remove()
         self.shapes = []
