@@ -131,7 +131,11 @@ class Viewer:
         """Every configuration of one plan (its candidate evaluated in full)."""
         fields = request.model_dump(exclude={"metric", "region", "top_k"})
         evaluation = EvaluateRequest.model_validate(
-            {**fields, "world_T_object": plan.world_T_object, "object_T_tool": plan.object_T_tool}
+            {
+                **fields,
+                "world_T_object": plan.world_T_object.model_dump(),
+                "object_T_tool": plan.object_T_tool.model_dump(),
+            }
         )
         key = evaluation.model_dump_json()
         if key not in self.evaluations:

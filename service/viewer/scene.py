@@ -8,11 +8,12 @@ from functools import cache
 
 import numpy as np
 import torch
+from pydantic import BaseModel
 
 from service.core.scene import Person
 from service.runtime.poses import matrix_to_pose
 from service.runtime.problems import person, robot
-from service.wire import Configuration, EvaluateResponse, GraspChoice, PersonSpec, Plan, Pose, RobotSpec
+from service.wire import Configuration, EvaluateResponse, GraspChoice, PersonSpec, Plan, RobotSpec
 
 # Probability colour ramp, from unlikely to likely (RGB 0-255).
 UNLIKELY = np.array([70.0, 110.0, 200.0])
@@ -27,9 +28,11 @@ class Placement:
     position: tuple[float, float, float]
 
 
-def placement(pose: Pose) -> Placement:
-    q, p = pose.orientation, pose.position
-    return Placement((q.w, q.x, q.y, q.z), (p.x, p.y, p.z))
+def placement(pose: BaseModel) -> Placement:
+    """A wire pose (a request's `Pose`, or a pose of an answer, of the same fields) as a placement."""
+    fields = pose.model_dump()
+    q, p = fields["orientation"], fields["position"]
+    return Placement((q["w"], q["x"], q["y"], q["z"]), (p["x"], p["y"], p["z"]))
 
 
 def matrix_placement(a_T_b: torch.Tensor) -> Placement:

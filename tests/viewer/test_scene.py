@@ -22,7 +22,11 @@ def planned():
     fields = REQUEST.model_dump(exclude={"metric", "region", "top_k"})
     evaluation = run_evaluate(
         EvaluateRequest.model_validate(
-            {**fields, "world_T_object": plan.world_T_object, "object_T_tool": plan.object_T_tool}
+            {
+                **fields,
+                "world_T_object": plan.world_T_object.model_dump(),
+                "object_T_tool": plan.object_T_tool.model_dump(),
+            }
         )
     )
     return plan, evaluation
