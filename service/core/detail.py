@@ -62,7 +62,7 @@ class Histogram:
 @dataclass
 class Detail:
     """Every configuration of one candidate, with the model's probabilities and expectations; `most_probable`
-    and `riskiest` (largest P(q) C(q)) are rows of `handover`. The goal configurations (`goal`) are listed when
+    and `riskiest` (see `riskiest`) are rows of `handover`. The goal configurations (`goal`) are listed when
     first asked for (an evaluation lists them; a plan does not, and they are goals x grasps x solutions)."""
 
     human: GraspSet
@@ -112,7 +112,7 @@ def describe(
 
     k, n = valid.nonzero(as_tuple=True)
     handover = Configurations(grasp_index=k, q=hand.q[0, k, n], cost=cost[k, n], probability=weight[k, n])
-    risk = handover.probability * handover.cost
+    total = handover.cost + (goals.costs.expected[k] if goals is not None else 0.0)
     available = valid.any(-1)
     return Detail(
         human=human,
@@ -126,8 +126,17 @@ def describe(
         metrics=metrics,
         histogram=histogram(cost[valid], problem.thresholds),
         most_probable=int(handover.probability.argmax()),
-        riskiest=int(risk.argmax()),
+        riskiest=riskiest(handover.probability, total),
     )
+
+
+def riskiest(probability: torch.Tensor, total: torch.Tensor) -> int:
+    """The configuration with the largest contribution P(q) (C(q) - C_min) to the expected excess cost over the
+    best available configuration (the paper's "largest contribution to the total cost", a choice likely enough
+    to matter yet costly): probabilities and total costs [M] (the handover cost plus, with goals, the grasp's
+    expected goal cost). The cheapest configuration contributes nothing; where every one costs C_min, the first.
+    """
+    return int((probability * (total - total.min())).argmax())
 
 
 def _outlook(

@@ -99,9 +99,15 @@ def test_evaluate_reproduces_the_plans_scores_and_its_output_recomputes_them():
         expected_goal += p_g * goal_cost
     assert expected_hand + expected_goal == pytest.approx(plan.expected_total_cost, rel=1e-5)
     assert plan.expected_total_cost == pytest.approx(plan.scores.expected_cost, rel=1e-9)
-    # The most probable and riskiest configurations are the argmaxes of P(q) and P(q) C(q).
+    # The most probable configuration is the argmax of P(q); the riskiest the argmax of P(q) (T(q) - T_min), T the
+    # handover cost plus the grasp's expected goal cost, recomputed from the listed configurations.
     assert plan.most_probable.probability == pytest.approx(max(c.probability for c in hand), rel=1e-6)
-    assert plan.riskiest.probability * plan.riskiest.cost == pytest.approx(max(c.probability * c.cost for c in hand))
+    goal_cost = {g.grasp_index: g.expected_goal_cost for g in evaluation.plan.grasp_distribution}
+    total = [c.cost + goal_cost[c.grasp_index] for c in hand]
+    excess = [c.probability * (t - min(total)) for c, t in zip(hand, total, strict=True)]
+    risky = plan.riskiest
+    assert risky.probability * (risky.cost + goal_cost[risky.grasp_index] - min(total)) == pytest.approx(max(excess))
+    assert max(excess) > 0 and plan.riskiest.q != plan.most_probable.q
     histogram = plan.histogram
     assert sum(histogram.counts) == len(hand) == histogram.great + histogram.ok + histogram.bad
 
