@@ -9,7 +9,12 @@ where r leaves k free. Then, for all (p, r) at once:
   grasps that have one at the handover;
 - expected cost (paper eq. 3; with goals eq. 4): `(E + Z * Eg) @ A / (Z @ A)`, Eg[k] the grasp's expected goal
   cost (Boltzmann within the grasp, over the configurations at all goals; the regrasp penalty where it has none);
-- average cost: the same with lam = 0, every available configuration equally likely.
+- average cost, two readings of the paper's baseline ("average cost accounts for cost at the start and goal"):
+  `average`, the per-stage averages summed (eq. 4 with lam = 0: the mean handover cost plus the mean, over the
+  handover configurations, of their grasp's mean goal cost), and `average_pooled`, one mean over the pooled
+  configurations that `feasibility` counts (every handover configuration and every goal configuration of the
+  grasps available at the handover), a handover configuration whose grasp reaches no goal adding one regrasp at
+  the penalty. Without goals both are the mean handover cost.
 """
 
 from __future__ import annotations
@@ -79,6 +84,7 @@ class CandidateMetrics:
 
     feasibility: torch.Tensor
     average: torch.Tensor
+    average_pooled: torch.Tensor
     expected: torch.Tensor
     expected_handover: torch.Tensor
     expected_goal: torch.Tensor
@@ -97,11 +103,17 @@ def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | N
     feasibility = count
     if goals is None:
         expected_goal = torch.zeros_like(expected_handover)
-        average = average_handover
+        average = average_pooled = average_handover
     else:
         expected_goal = ((hand.Z * goals.expected) @ A) / denominator
         average = average_handover + ((hand.count * goals.average) @ A) / torch.where(available, count, 1.0)
-        feasibility = count + ((hand.count > 0).to(DTYPE) * goals.count) @ A
+        reached = hand.count > 0
+        feasibility = count + (reached.to(DTYPE) * goals.count) @ A
+        has_goal = goals.count > 0
+        goal_sum = torch.where(reached & has_goal, goals.average * goals.count, 0.0)  # sum of the goal costs
+        regrasps = torch.where(has_goal, 0.0, hand.count)  # one regrasp per handover configuration
+        pooled_sum = (hand.S + goal_sum + regrasps * goals.average) @ A
+        average_pooled = pooled_sum / torch.where(available, feasibility + regrasps @ A, 1.0)
     nan = torch.full_like(count, torch.nan)
 
     def masked(value: torch.Tensor) -> torch.Tensor:
@@ -110,6 +122,7 @@ def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | N
     return CandidateMetrics(
         feasibility=feasibility,
         average=masked(average),
+        average_pooled=masked(average_pooled),
         expected=masked(expected_handover + expected_goal),
         expected_handover=masked(expected_handover),
         expected_goal=masked(expected_goal),
@@ -117,7 +130,7 @@ def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | N
     )
 
 
-METRICS = ("expected", "average", "feasibility")
+METRICS = ("expected", "average", "average_pooled", "feasibility")
 
 
 def ranking(metrics: CandidateMetrics, metric: str) -> torch.Tensor:

@@ -14,7 +14,7 @@ from service.wire.objects import ObjectSpec
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 Joints7 = Annotated[list[FiniteFloat], Field(min_length=7, max_length=7)]
-Metric = Literal["expected", "average", "feasibility"]
+Metric = Literal["expected", "average", "average_pooled", "feasibility"]
 Side = Literal["right", "left"]
 AxisCount = Annotated[int, Field(ge=1, le=50)]
 

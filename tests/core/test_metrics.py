@@ -36,6 +36,7 @@ def brute_force(cost, valid, free, goal_cost, goal_valid, lam, penalty, with_goa
             n_hand = {k: sum(1 for kk, _ in hand if kk == k) for k in grasps}
             average = sum(c for _, c in hand) / len(hand)
             feasibility = len(hand)
+            pooled_sum, pooled_count = sum(c for _, c in hand), len(hand)  # every configuration, one mean
             expected_goal = 0.0
             if with_goal:
                 for k in grasps:
@@ -54,11 +55,14 @@ def brute_force(cost, valid, free, goal_cost, goal_valid, lam, penalty, with_goa
                     expected_goal += P_g[k] * goal_k  # eq. 4's second sum
                     average += n_hand[k] / len(hand) * mean_k
                     feasibility += len(at_goal)
+                    pooled_sum += sum(at_goal) if at_goal else penalty * n_hand[k]  # a regrasp per configuration
+                    pooled_count += len(at_goal) if at_goal else n_hand[k]
             out[p, r] = {
                 "expected": expected_hand + expected_goal,
                 "expected_handover": expected_hand,
                 "expected_goal": expected_goal,
                 "average": average,
+                "average_pooled": pooled_sum / pooled_count,
                 "feasibility": feasibility,
             }
     return out
@@ -115,6 +119,7 @@ def test_insight_1_keep_high_cost_choices_remove_tempting_mid_cost_ones():
     metrics = candidate_metrics(hand, free, None)
     assert ranking(metrics, "expected")[0] == 1  # keeps the bad ones: nobody picks them
     assert ranking(metrics, "average")[0] == 0  # avoids the bad ones, leaves the tempting ones
+    assert ranking(metrics, "average_pooled")[0] == 0  # the same reading without goals
     assert metrics.expected[0, 1] < metrics.expected[0, 0]
 
 
@@ -141,3 +146,24 @@ def test_unknown_metric_is_refused():
     hand, free = candidates({0: [0.5]}, [[1]])
     with pytest.raises(ValueError, match="metric"):
         ranking(candidate_metrics(hand, free, None), "comfort")
+
+
+def test_the_two_average_readings_differ_with_goals_and_rank_differently():
+    # Grasp 0: a cheap handover configuration (0.1) with ten costly goal configurations (0.9); grasp 1: 0.6 at the
+    # handover and 0.6 at the goal. Robot grasp 0 leaves grasp 0 free, robot grasp 1 grasp 1.
+    hand, free = candidates({0: [0.1], 1: [0.6]}, [[1, 0], [0, 1]])
+    goal_cost = torch.tensor([[[0.9] * 10], [[0.6] + [0.0] * 9]], dtype=torch.float64)
+    goal_valid = torch.tensor([[[True] * 10], [[True] + [False] * 9]])
+    goals = goal_costs(goal_cost, goal_valid, 10.0, regrasp_penalty=5.0)
+    metrics = candidate_metrics(hand, free, goals)
+    assert metrics.average[0].tolist() == pytest.approx([0.1 + 0.9, 0.6 + 0.6])  # per-stage means summed
+    assert metrics.average_pooled[0].tolist() == pytest.approx([(0.1 + 9.0) / 11, (0.6 + 0.6) / 2])  # one mean
+    assert ranking(metrics, "average")[0] == 0 and ranking(metrics, "average_pooled")[0] == 1
+
+
+def test_pooled_average_counts_a_regrasp_per_handover_configuration():
+    hand, free = candidates({0: [0.2, 0.4]}, [[1]])
+    goals = goal_costs(torch.zeros(1, 1, 1, dtype=torch.float64), torch.zeros(1, 1, 1, dtype=torch.bool), 10.0, 5.0)
+    metrics = candidate_metrics(hand, free, goals)
+    assert metrics.average_pooled[0, 0].item() == pytest.approx((0.2 + 0.4 + 5.0 + 5.0) / 4)
+    assert metrics.average[0, 0].item() == pytest.approx(0.3 + 5.0)
