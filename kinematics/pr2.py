@@ -8,6 +8,7 @@ import torch
 
 from kinematics.chain import SerialArm
 from kinematics.numeric_ik import solve_numeric
+from kinematics.pr2_ik import ROLL_SAMPLES, solve_pr2
 from kinematics.solution import IKSolution
 from kinematics.urdf import JointSpec, emit_urdf
 
@@ -53,9 +54,16 @@ class PR2Arm(SerialArm):
         pan_xyz = [a + b for a, b in zip((x, y, z + torso), SHOULDER_XYZ, strict=True)]
         self.pan_position = torch.tensor(pan_xyz, dtype=torch.float64)
         self.reach = sum(abs(xyz[0]) for _, _, xyz, _, _, _ in RIGHT_ARM[1:]) + TOOL_OFFSET
+        # The link lengths of the closed form (`kinematics.pr2_ik`): lift offset, upper arm, forearm, tool.
+        self.lift_offset, self.upper_arm, self.forearm = (RIGHT_ARM[i][2][0] for i in (1, 3, 5))
+        self.tool_offset = TOOL_OFFSET
 
     def inverse(
         self, base_T_tool: torch.Tensor, seed: int = 0, retries: int = 10, early_stop: bool = True
     ) -> IKSolution:
         """Numeric IK of tool poses [..., 4, 4] in `base_link`: q [..., N, 7], valid [..., N] (N = retries)."""
         return solve_numeric(self, base_T_tool, seed=seed, retries=retries, early_stop=early_stop)
+
+    def closed_form(self, base_T_tool: torch.Tensor, roll_samples: int = ROLL_SAMPLES) -> IKSolution:
+        """Closed-form IK over sampled upper-arm roll angles (`kinematics.pr2_ik`): q [..., N, 7], valid [..., N]."""
+        return solve_pr2(self, base_T_tool, roll_samples)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import torch
 
-from kinematics.numeric_ik import solve_numeric
+from kinematics.pr2_ik import farthest_from_limits
 from kinematics.se3 import invert
 from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
@@ -33,9 +33,6 @@ from service.core.problem import (
 from service.core.scene import HandoverRegion
 
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
-# PR2 IK iterations per start: 20 solves 98 % of random reachable poses with 10 starts, 50 solves 99 % at 2.7x the
-# time (measured on this machine, 640 poses).
-REACH_IK_ITERATIONS = 20
 
 
 def _check(deadline: float | None, stage: str) -> None:
@@ -81,8 +78,9 @@ def score_candidates(
 def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Whether the PR2 reaches tool poses [B, 4, 4], and a configuration [B, 7] for each that it does.
 
-    A distance filter first (the tool within the arm's stretched length of the pan axis), then numeric IK
-    with fixed iterations, so that a pose's answer does not depend on the rest of its batch.
+    A distance filter first (the tool within the arm's stretched length of the pan axis), then the closed form
+    over sampled upper-arm roll angles (`kinematics.pr2_ik`; each pose's answer is its own, whatever its batch),
+    keeping the solution farthest from the joint limits.
     """
     arm = problem.robot.arm
     base_T_tool = invert(problem.robot.world_T_base) @ world_T_tool
@@ -90,12 +88,7 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
     ok = torch.zeros(world_T_tool.shape[0], dtype=torch.bool)
     q = torch.zeros(world_T_tool.shape[0], arm.dof, dtype=torch.float64)
     if near.any():
-        solution = solve_numeric(
-            arm, base_T_tool[near], seed=problem.seed, max_iterations=REACH_IK_ITERATIONS, early_stop=False
-        )
-        first = solution.valid.to(torch.int8).argmax(-1)
-        ok[near] = solution.valid.any(-1)
-        q[near] = solution.q[torch.arange(first.shape[0]), first]
+        ok[near], q[near] = farthest_from_limits(arm, arm.closed_form(base_T_tool[near]))
     return ok, q
 
 

@@ -75,7 +75,6 @@ class Problem:
     swivel_samples: int
     clearance: float
     thresholds: Thresholds
-    seed: int
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rationality) and self.rationality >= 0):

@@ -100,5 +100,4 @@ def build_problem(spec: ProblemSpec) -> Problem:
         swivel_samples=spec.swivel_samples,
         clearance=spec.clearance,
         thresholds=Thresholds(great=spec.thresholds.great, bad=spec.thresholds.bad),
-        seed=spec.seed,
     )

@@ -115,7 +115,6 @@ def test_the_requests_settings_reach_every_condition_of_every_study(tmp_path, mo
         "regrasp_penalty": 2.5,
         "human_resolution": (0.04, 0.8),
         "robot_resolution": (0.05, 0.9),
-        "seed": 3,
     }
     for problem in built:
         assert {name: getattr(problem, name) for name in expected} == expected

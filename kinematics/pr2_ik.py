@@ -1,0 +1,186 @@
+"""Closed-form inverse kinematics of the PR2's right arm, over sampled upper-arm roll angles.
+
+With the upper-arm roll fixed, the arm is 6R with a spherical wrist (forearm roll, wrist flex and wrist roll meet
+at the wrist centre), so it has a closed form, as IKFast solves it with one free joint. Write d for the wrist
+centre from the pan joint's origin (in `base_link`, whose axes the arm's zero pose keeps), rho and phi for d's
+polar coordinates in the horizontal plane, alpha = phi - pan, l, a, b for the lift offset, upper arm and forearm
+lengths and t3, t4 for the upper-arm roll and elbow flex. The shoulder-to-wrist distance and the wrist centre's
+lateral offset in the pan frame give
+
+    |d|^2 + l^2 - 2 l rho cos(alpha) = a^2 + b^2 + 2 a b cos(t4)        rho sin(alpha) = b sin(t3) sin(t4),
+
+a quadratic in cos(alpha) once t4 is eliminated: two branches per roll angle (the elbow's limits make
+sin(t4) <= 0). The lift follows from the wrist centre in the pan frame, the wrist's three angles from the
+remaining rotation (x-y-x Euler angles, wrist flex <= 0). Roll angles are sampled uniformly over the joint's
+range, limits included; a target with no solution at any sample (feasible roll intervals can be very narrow when
+joints sit at their limits) gets a golden-section search for the least limit violation around its best samples.
+Every solution is verified by forward kinematics (float64) against its target.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import torch
+
+from kinematics.numeric_ik import POSITION_TOLERANCE, ROTATION_TOLERANCE
+from kinematics.se3 import check_transforms, pose_error, rot_x, rot_y, rot_z
+from kinematics.solution import IKSolution
+
+if TYPE_CHECKING:
+    from kinematics.pr2 import PR2Arm
+
+ROLL_SAMPLES = 32  # upper-arm roll angles, limits included (the refinement catches narrow feasible intervals)
+REFINE_STARTS = 4  # roll samples of least violation around which a target without a solution is refined
+# Only targets whose least violation at the samples is below this are refined (radians): on 24,000 random reachable
+# poses (15-20 % of joints at a limit) the ones that only refinement solved had at most 0.2; far-off targets skip it.
+REFINE_BELOW = 1.0
+REFINE_ITERATIONS = 48  # golden-section steps: the bracket shrinks by 0.618 each, to ~1e-11 rad
+LIMIT_TOLERANCE = 1e-5  # radians past a limit that still count as within it (then clamped; FK decides)
+_INFEASIBLE = 10.0  # violation of a branch without a real solution (above any limit violation in radians)
+FEASIBILITY_TOLERANCE = 1e-6  # how far rounding may take a real solution off the reals or past |cos| = 1; FK decides
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+_LIMITED = [0, 1, 3, 5]  # pan, lift, elbow flex, wrist flex: the joints whose limits a given roll can violate
+_BOUNDED = [0, 1, 2, 3, 5]  # every joint with limits (the upper-arm roll too)
+
+
+def solve_pr2(arm: PR2Arm, base_T_tool: torch.Tensor, roll_samples: int = ROLL_SAMPLES) -> IKSolution:
+    """Tool poses [..., 4, 4] in `base_link` -> q [..., N, 7], valid [..., N] (float64), N = 2 roll_samples + 1:
+    both branches at every sampled roll, then the refined solution of targets that have none at the samples."""
+    check_transforms(base_T_tool, "base_T_tool")
+    if not isinstance(roll_samples, int) or roll_samples < 2:
+        raise ValueError(f"roll_samples: expected an integer >= 2, got {roll_samples!r}")
+    batch = base_T_tool.shape[:-2]
+    targets = base_T_tool.reshape(-1, 4, 4).to(torch.float64)
+    d, rotation = _wrist_centre(arm, targets)
+    low, high = (float(v) for v in arm.joint_limits[2])
+    roll = torch.linspace(low, high, roll_samples, dtype=torch.float64).expand(targets.shape[0], -1)
+    q, violation = _branches(arm, d, rotation, roll)  # [B, S, 2, 7], [B, S, 2]
+    B = targets.shape[0]
+    q = q.reshape(B, -1, 7)
+    violation = violation.reshape(B, -1)
+    refined = torch.zeros(B, 1, 7, dtype=torch.float64)
+    refined_violation = torch.full((B, 1), math.inf, dtype=torch.float64)
+    least = violation.amin(-1)
+    missing = ((least > LIMIT_TOLERANCE) & (least < REFINE_BELOW)).nonzero().squeeze(-1)
+    if missing.numel():
+        starts = min(REFINE_STARTS, roll_samples)
+        best = violation[missing].reshape(-1, roll_samples, 2).amin(-1).topk(starts, -1, largest=False).indices
+        sample = best.flatten()  # [M * starts]: the roll samples of least violation (either branch), best first
+        owner = missing.repeat_interleave(starts)
+        step = (high - low) / (roll_samples - 1)
+        centre = roll[owner, sample]
+        q_refined, v_refined = _refine(
+            arm, d[owner], rotation[owner], (centre - step).clamp_min(low), (centre + step).clamp_max(high)
+        )
+        pick = v_refined.reshape(-1, starts).argmin(-1) + torch.arange(missing.shape[0]) * starts
+        refined[missing, 0], refined_violation[missing, 0] = q_refined[pick], v_refined[pick]
+    q = torch.cat((q, refined), 1)
+    valid = torch.cat((violation, refined_violation), 1) <= LIMIT_TOLERANCE
+    limits = arm.joint_limits
+    q = torch.maximum(torch.minimum(q, limits[:, 1]), limits[:, 0])
+    target, solution = valid.nonzero(as_tuple=True)  # forward kinematics of the solutions within the limits only
+    distance, angle = pose_error(arm.forward(q[target, solution]), targets[target])
+    valid[target, solution] = (distance <= POSITION_TOLERANCE) & (angle <= ROTATION_TOLERANCE)
+    return IKSolution(q=q.reshape(*batch, -1, 7), valid=valid.reshape(*batch, -1))
+
+
+def farthest_from_limits(arm: PR2Arm, solution: IKSolution) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per target [...]: whether it has a valid solution, and the valid one whose closest limited joint is the
+    farthest from its limits (as a fraction of the joint's range; ties to the first) [..., 7]."""
+    limits = arm.joint_limits[_BOUNDED]
+    q = solution.q[..., _BOUNDED]
+    margin = torch.minimum(q - limits[:, 0], limits[:, 1] - q) / (limits[:, 1] - limits[:, 0])
+    score = torch.where(solution.valid, margin.amin(-1), -math.inf)
+    best = score.argmax(-1, keepdim=True)
+    chosen = solution.q.gather(-2, best[..., None].expand(*best.shape, 7)).squeeze(-2)
+    return solution.valid.any(-1), chosen
+
+
+def _wrist_centre(arm: PR2Arm, base_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The wrist centre from the pan joint's origin [B, 3] and the tool's rotation [B, 3, 3], in `base_link`."""
+    rotation = base_T_tool[:, :3, :3]
+    wrist = base_T_tool[:, :3, 3] - arm.tool_offset * rotation[:, :, 0]
+    return wrist - arm.pan_position, rotation
+
+
+def _branches(
+    arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, roll: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Both branches at roll angles [B, S] for wrist centres d [B, 3] and tool rotations [B, 3, 3]:
+    q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2] (`_INFEASIBLE` and more where the
+    branch has no real solution)."""
+    lift_offset, a, b = arm.lift_offset, arm.upper_arm, arm.forearm
+    dx, dy, dz = (d[:, i, None, None] for i in range(3))  # [B, 1, 1]
+    rho = torch.hypot(dx, dy).clamp_min(1e-12)
+    phi = torch.atan2(dy, dx)
+    K = (d * d).sum(-1)[:, None, None] + lift_offset * lift_offset - a * a - b * b
+    s3 = roll.sin()[..., None]  # [B, S, 1]
+    s3sq = s3 * s3
+    A = rho * rho * (1.0 - s3sq * (lift_offset * lift_offset) / (a * a))
+    Bq = s3sq * lift_offset * rho * K / (a * a)
+    C = s3sq * (b * b - K * K / (4 * a * a)) - rho * rho
+    disc = Bq * Bq - 4 * A * C
+    sign = torch.tensor([-1.0, 1.0], dtype=torch.float64)
+    x = (-Bq + sign * disc.clamp_min(0).sqrt()) / (2 * A)  # cos(alpha), [B, S, 2]
+    c4 = (K - 2 * lift_offset * rho * x) / (2 * a * b)
+    deficit = torch.maximum(torch.maximum((-disc).clamp_min(0).sqrt() / (2 * A), x.abs() - 1), c4.abs() - 1)
+    x, c4 = x.clamp(-1, 1), c4.clamp(-1, 1)
+    s4 = -(1 - c4 * c4).sqrt()
+    alpha = torch.atan2(b * s3 * s4 / rho, x)
+    pan = _wrap(phi - alpha)
+    elbow = torch.atan2(s4, c4)
+    c3 = roll.cos()[..., None]
+    wx = pan.cos() * dx + pan.sin() * dy - lift_offset
+    vx, vz = a + b * c4, -b * s4 * c3
+    lift = torch.atan2(wx * vz - dz * vx, wx * vx + dz * vz)
+    roll3 = roll[..., None].expand_as(pan)
+    base_R_forearm = rot_z(pan) @ rot_y(lift) @ rot_x(roll3) @ rot_y(elbow)
+    M = base_R_forearm.transpose(-1, -2) @ rotation[:, None, None]  # forearm_R_tool = Rx(forearm) Ry(flex) Rx(wrist)
+    sin_flex = torch.hypot(M[..., 1, 0], M[..., 2, 0])
+    locked = sin_flex < 1e-9  # wrist flex at 0: only forearm roll + wrist roll is determined
+    flex = torch.atan2(-sin_flex, M[..., 0, 0])
+    forearm = torch.where(locked, 0.0, torch.atan2(-M[..., 1, 0], M[..., 2, 0]))
+    wrist = torch.where(locked, torch.atan2(M[..., 2, 1], M[..., 1, 1]), torch.atan2(-M[..., 0, 1], -M[..., 0, 2]))
+    q = torch.stack((pan, lift, roll3, elbow, _wrap(forearm), flex, _wrap(wrist)), -1)
+    limits = arm.joint_limits[_LIMITED]
+    limited = q[..., _LIMITED]
+    over = torch.maximum(limits[:, 0] - limited, limited - limits[:, 1]).amax(-1).clamp_min(0)
+    violation = torch.where(deficit > FEASIBILITY_TOLERANCE, _INFEASIBLE + deficit, over)
+    return q, violation
+
+
+def _refine(
+    arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, low: torch.Tensor, high: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Golden-section search of roll in [low, high] [B] for the least violation of either branch: the best
+    solution seen q [B, 7] and its violation [B]."""
+
+    def evaluate(roll: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        q, violation = _branches(arm, d, rotation, roll[:, None])
+        violation, branch = violation[:, 0].min(-1)
+        return q[torch.arange(roll.shape[0]), 0, branch], violation
+
+    left, right = high - _GOLDEN * (high - low), low + _GOLDEN * (high - low)
+    (q_left, f_left), (q_right, f_right) = evaluate(left), evaluate(right)
+    first = f_left <= f_right
+    best_q, best_f = torch.where(first[:, None], q_left, q_right), torch.minimum(f_left, f_right)
+    for _ in range(REFINE_ITERATIONS):
+        keep = f_left <= f_right  # the least violation is in [low, right]: drop (right, high], else [low, left)
+        low, high = torch.where(keep, low, left), torch.where(keep, right, high)
+        new = torch.where(keep, high - _GOLDEN * (high - low), low + _GOLDEN * (high - low))
+        q_new, f_new = evaluate(new)
+        better = f_new < best_f  # the best point seen, not the bracket's end: violation is flat (0) where feasible
+        best_q, best_f = torch.where(better[:, None], q_new, best_q), torch.where(better, f_new, best_f)
+        left, right, f_left, f_right = (
+            torch.where(keep, new, right),
+            torch.where(keep, left, new),
+            torch.where(keep, f_new, f_right),
+            torch.where(keep, f_left, f_new),
+        )
+    return best_q, best_f
+
+
+def _wrap(angle: torch.Tensor) -> torch.Tensor:
+    return (angle + math.pi).remainder(2 * math.pi) - math.pi
