@@ -106,10 +106,10 @@ class LimitSettings(Section):
     max_ik_solutions: Annotated[
         int,
         Field(ge=1, description="Human IK solutions of one request: targets of every phase x solutions per target."),
-    ] = 80_000_000
+    ] = 240_000_000
     max_listed_configurations: Annotated[
         int, Field(ge=1, description="Configurations an evaluation lists: human grasps x solutions x (1 + goals).")
-    ] = 200_000
+    ] = 600_000
     max_request_memory_mb: Annotated[
         int, Field(ge=1, description="Estimated peak memory of one request (MB), counted before any work.")
     ] = 1024

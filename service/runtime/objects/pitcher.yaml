@@ -9,20 +9,29 @@ human_grasps:
     T0_w: &handle [[1, 0, 0, 0.1], [0, 1, 0, 0], [0, 0, 1, 0.12], [0, 0, 0, 1]]
     # Palm on the handle's +y side, fingers through it towards the body; yaw turns the palm about the handle.
     Tw_e: [[-1, 0, 0, 0], [0, 0, -1, 0], [0, -1, 0, 0], [0, 0, 0, 1]]
-    Bw: [[0, 0], [0, 0], [-0.03, 0.03], [0, 0], [0, 0], [-1.5708, 0.3]]
+    # Pitch (about the palm normal): fingers inclined up or down through the handle's opening; roll stays 0, it
+    # would twist the fingers against the bar.
+    Bw: [[0, 0], [0, 0], [-0.03, 0.03], [0, 0], [-0.35, 0.35], [-1.5708, 0.3]]
   - name: handle_other_side
     T0_w: *handle
     # Palm on the handle's -y side.
     Tw_e: [[-1, 0, 0, 0], [0, 0, 1, 0], [0, 1, 0, 0], [0, 0, 0, 1]]
-    Bw: [[0, 0], [0, 0], [-0.03, 0.03], [0, 0], [0, 0], [-0.3, 1.5708]]
+    # Pitch (about the palm normal): fingers inclined up or down through the handle's opening; roll stays 0, it
+    # would twist the fingers against the bar.
+    Bw: [[0, 0], [0, 0], [-0.03, 0.03], [0, 0], [-0.35, 0.35], [-0.3, 1.5708]]
   - name: rim
     T0_w: &below_rim [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.21], [0, 0, 0, 1]]
     Tw_e: [[0, 0, -1, 0.07], [0, -1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]]
-    Bw: &away_from_handle [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0], [0.8, 5.4832]]
+    # Roll (about the palm normal): the fingers inclined along the wall; pitch stays 0, it would lift the pads
+    # off the wall.
+    Bw: [[0, 0], [0, 0], [0, 0], [-0.35, 0.35], [0, 0], [0.8, 5.4832]]
   - name: bottom
     T0_w: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     Tw_e: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.038], [0, 0, 0, 1]]
-    Bw: [[-0.02, 0.02], [0, 0], [0, 0], [0, 0], [0, 0], [-3.14159265, 3.14159265]]
+    # Roll: the object stands on the tilted palm until it slides, at atan(mu); skin on ceramic or glass has
+    # mu ~ 0.5-1 (Derler and Gerhardt 2012, Tribology Letters 45, review of skin friction), atan(0.5) = 27 deg >
+    # 20 deg. With yaw over a full turn roll covers every direction of tilt, so pitch stays 0.
+    Bw: [[-0.02, 0.02], [0, 0], [0, 0], [-0.35, 0.35], [0, 0], [-3.14159265, 3.14159265]]
 robot_grasps:
   - name: robot_handle
     T0_w: *handle
@@ -31,7 +40,7 @@ robot_grasps:
   - name: robot_rim
     T0_w: *below_rim
     Tw_e: [[0, 1, 0, 0.07], [0, 0, -1, 0], [-1, 0, 0, 0], [0, 0, 0, 1]]
-    Bw: *away_from_handle
+    Bw: [[0, 0], [0, 0], [0, 0], [0, 0], [0, 0], [0.8, 5.4832]]
 goals:
   - name: table_front_upright
     description: upright on a table in front, handle to the right
