@@ -13,16 +13,28 @@ class CostFunction(Protocol):
     def __call__(self, q: torch.Tensor) -> torch.Tensor: ...
 
 
+# The paper's cost units (its eq. 1 gives no scale): `PAPER_SCALE` x the weighted distance in radians, so that its
+# lambda = 10 means here what it meant there. Derived from its published magnitudes, once, before the studies were
+# run on it: the geometric mean, over the 8 lambda = 0 cells of its Tables 2 and 3 (OM2 and OM4, min |Q| and min
+# E[C], users unaware and aware of the goal), of the paper's value / this project's value of the same measure from
+# `handover study users` in radians (the lambda = 0 measures average the goal costs of a TSR's configurations, so
+# their magnitude is the cost's scale and not the choice model's sharpness): 6.85, with the human TSRs of
+# service/runtime/objects (2026-12-14); the 8 ratios ranged 5.6-17.1, all 16 cells give 7.8. docs/studies.md#cost-units.
+PAPER_SCALE = 6.85
+
+
 @dataclass(frozen=True)
 class WeightedDistance:
-    """The paper's cost: `C(q) = sqrt(sum_i w_i (q_i - q*_i)^2)` from a rest configuration q* (radians)."""
+    """The paper's cost: `C(q) = scale sqrt(sum_i w_i (q_i - q*_i)^2)` from a rest configuration q* (radians),
+    in the paper's units by default (`PAPER_SCALE`)."""
 
     rest: torch.Tensor
     weights: torch.Tensor
+    scale: float = PAPER_SCALE
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         rest, weights = self.rest.to(q.dtype), self.weights.to(q.dtype)
-        return ((q - rest).square() * weights).sum(-1).sqrt()
+        return self.scale * ((q - rest).square() * weights).sum(-1).sqrt()
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,14 @@ from service.core.problem import Problem
 from service.runtime.planning import select_plans
 from service.runtime.poses import pose_to_matrix
 from service.runtime.problems import build_problem, object_spec, region
-from service.studies.drawing import draw_histogram, draw_object, draw_person, draw_robot, scene_axes
+from service.studies.drawing import (
+    draw_histogram,
+    draw_object,
+    draw_person,
+    draw_robot,
+    scene_axes,
+    scene_legend,
+)
 from service.studies.report import Report
 from service.wire import Plan, PlanRequest, Shape
 
@@ -74,7 +81,8 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
     missing = [m for m, p in plans.items() if not p]
     if missing:
         raise ValueError(f"no reachable plan for metric(s) {missing}; widen the search")
-    figure = Figure(figsize=(13, 11))
+    figure = Figure(figsize=(13, 12), layout="constrained")
+    cost_range = max(plans[m][0].histogram.edges[-1] for m in METRICS)  # one cost axis for the three rows
     for row, metric in enumerate(METRICS):
         plan = plans[metric][0]
         _draw_candidate(
@@ -90,13 +98,17 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
         _draw_candidate(
             figure,
             (3, 3, 3 * row + 2),
-            f"riskiest: {plan.riskiest.grasp} (C={plan.riskiest.cost:.2f}, P={plan.riskiest.probability:.3f})",
+            f"riskiest (largest P (C - C_min)): {plan.riskiest.grasp}\n"
+            f"(C={plan.riskiest.cost:.2f}, P={plan.riskiest.probability:.3f})",
             problem,
             shapes,
             plan,
             plan.riskiest.q,
         )
-        draw_histogram(figure.add_subplot(3, 3, 3 * row + 3), plan.histogram, f"E[C] = {plan.expected_total_cost:.3f}")
+        draw_histogram(
+            figure.add_subplot(3, 3, 3 * row + 3), plan.histogram, f"E[C] = {plan.expected_total_cost:.3f}", cost_range
+        )
+    scene_legend(figure)
     report.text("## Case 1: handover without a goal (Fig. 2)")
     report.table([_summary(m, plans[m][0]) for m in METRICS], "case_no_goal")
     report.figure(
@@ -110,7 +122,7 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
     problem = build_problem(request.model_copy(update={"goals": [goal]}))
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
-    figure = Figure(figsize=(13, 11))
+    figure = Figure(figsize=(13, 12), layout="constrained")
     rows = []
     for row, metric in enumerate(METRICS):
         if not plans[metric]:
@@ -147,7 +159,9 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
         bars.set_ylabel("expected cost", fontsize=8)
         bars.set_title(f"per grasp, E[total] = {plan.expected_total_cost:.3f}", fontsize=9)
         bars.legend(fontsize=7)
+        bars.tick_params(axis="y", labelsize=7)
         rows.append(_summary(metric, plan))
+    scene_legend(figure)
     report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
     report.table(rows, "case_with_goal")
     report.figure(

@@ -9,6 +9,7 @@ from typing import cast
 import torch
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 
 from service.core.conflicts import GRIPPER_SPHERES
@@ -83,19 +84,36 @@ def scene_axes(figure: Figure, position: tuple[int, int, int], title: str, perso
     ax.set_zlim(centre[2] - 1.0, centre[2] + 0.2)
     ax.set_box_aspect((2 * span, 2 * span, 1.2))
     ax.view_init(elev=18, azim=-60)
-    ax.tick_params(labelsize=6)
+    ax.tick_params(labelsize=6, pad=0)
+    for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
+        axis.set_label_text(f"{name} (m)", fontsize=7)
+        axis.labelpad = -4
     return ax
 
 
-def draw_histogram(ax: Axes, histogram: CostHistogram, title: str) -> None:
-    """Configuration costs with the great / OK / bad regions shaded, as in the paper's Fig. 2."""
+def scene_legend(figure: Figure) -> None:
+    """One legend for the figure's scenes: which lines are the person, the robot and the object."""
+    handles = [
+        Line2D([], [], color=ARM_COLOUR, linewidth=3, marker="o", markersize=3, label="person's arm"),
+        Line2D([], [], color="black", linewidth=1, label="person's torso and head"),
+        Line2D([], [], color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=5, label="PR2 arm and gripper"),
+        Line2D([], [], color=OBJECT_COLOUR, linewidth=1.2, label="object"),
+    ]
+    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8, frameon=False)
+
+
+def draw_histogram(ax: Axes, histogram: CostHistogram, title: str, top: float | None = None) -> None:
+    """Configuration costs with the great / OK / bad regions shaded, as in the paper's Fig. 2; `top` fixes the
+    cost axis's range (0 to top), so that histograms drawn side by side compare."""
     edges = histogram.edges
     widths = [b - a for a, b in itertools.pairwise(edges)]
     ax.bar(edges[:-1], histogram.counts, width=widths, align="edge", color="tab:blue", edgecolor="white")
     great, bad = histogram.thresholds.great, histogram.thresholds.bad
     ax.axvspan(0, great, color="tab:green", alpha=0.15, label=f"great ({histogram.great})")
     ax.axvspan(great, bad, color="tab:orange", alpha=0.15, label=f"OK ({histogram.ok})")
-    ax.axvspan(bad, edges[-1], color="tab:red", alpha=0.1, label=f"bad ({histogram.bad})")
+    right = edges[-1] if top is None else top
+    ax.axvspan(bad, right, color="tab:red", alpha=0.1, label=f"bad ({histogram.bad})")
+    ax.set_xlim(0, right)
     ax.set_xlabel("configuration cost C(q)", fontsize=8)
     ax.set_ylabel("configurations", fontsize=8)
     ax.set_title(title, fontsize=9)
@@ -107,7 +125,7 @@ def plan_figure(request: PlanRequest, plan: Plan) -> Figure:
     """One plan of `request`: the person's most probable configuration with the object and the PR2, the
     histogram of the available configurations' costs, and the likeliest grasps' probabilities."""
     problem = build_problem(request)
-    figure = Figure(figsize=(13, 4.2))
+    figure = Figure(figsize=(13, 4.6), layout="constrained")
     ax = scene_axes(
         figure,
         (1, 3, 1),
@@ -123,5 +141,5 @@ def plan_figure(request: PlanRequest, plan: Plan) -> Figure:
     bars.barh([f"{c.grasp} #{c.grasp_index}" for c in choices][::-1], [c.probability for c in choices][::-1])
     bars.set_xlabel("probability the person takes it", fontsize=8)
     bars.tick_params(labelsize=7)
-    figure.subplots_adjust(wspace=0.55)
+    scene_legend(figure)
     return figure

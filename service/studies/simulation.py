@@ -1,5 +1,9 @@
 """The simulation study (paper section 5): 3 metrics x 4 objects x 5 goals, the expected total cost of each
-metric's plan, a one-way ANOVA over metrics with Tukey's HSD, and the baseline / expected ratios."""
+metric's plan, a one-way ANOVA over metrics with Tukey's HSD as the paper ran them, and beside them the paired
+analysis the design calls for (each object and goal is planned under every metric): Friedman's test over the
+three metrics, and per baseline a paired t-test and a Wilcoxon signed-rank test against min E[C]. The average-cost
+baseline is `average` (per-stage averages summed, eq. 4 with lambda = 0); the pooled reading (`average_pooled`)
+is planned too and reported beside it."""
 
 from __future__ import annotations
 
@@ -19,9 +23,16 @@ from service.runtime.problems import build_problem, region
 from service.studies.report import Report
 from service.wire import PlanRequest
 
-METRICS = ("feasibility", "average", "expected")
-LABELS = {"feasibility": "max |Q|", "average": "min avg C", "expected": "min E[C]"}
-PAPER_RATIOS = {"feasibility": 3.0, "average": 2.0}
+METRICS = ("feasibility", "average", "expected")  # the paper's three, in its analysis
+PLANNED = (*METRICS, "average_pooled")  # and the other reading of the average-cost baseline, reported beside
+LABELS = {
+    "feasibility": "max |Q|",
+    "average": "min avg C",
+    "expected": "min E[C]",
+    "average_pooled": "min avg C (pooled)",
+}
+BASELINES = ("feasibility", "average", "average_pooled")
+PAPER_RATIOS = {"feasibility": 3.0, "average": 2.0, "average_pooled": 2.0}
 
 
 def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | None, progress: bool) -> list[dict]:
@@ -33,7 +44,7 @@ def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | N
         for name, goal in conditions:
             problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
             scored = search(problem, region(request.region))
-            for metric in METRICS:
+            for metric in PLANNED:
                 response = select_plans(problem, scored, metric, top_k=1)
                 plan = response.plans[0] if response.plans else None
                 rows.append(
@@ -56,17 +67,33 @@ def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | N
 
 
 def analyse(rows: list[dict]) -> dict:
-    """ANOVA over metrics, Tukey's HSD, and baseline / expected ratios (of means and per condition)."""
-    groups = {m: [r["expected_total_cost"] for r in rows if r["metric"] == m] for m in METRICS}
-    complete = [i for i in range(len(groups["expected"])) if all(not math.isnan(groups[m][i]) for m in METRICS)]
-    groups = {m: [groups[m][i] for i in complete] for m in METRICS}
-    anova = stats.f_oneway(*groups.values())
-    tukey = stats.tukey_hsd(*groups.values())
+    """ANOVA over the three metrics and Tukey's HSD (the paper's analysis); Friedman's test and, per baseline,
+    paired t and Wilcoxon signed-rank tests against min E[C] over the conditions; baseline / expected ratios (of
+    means and per condition). Conditions where any metric has no plan are left out."""
+    groups = {m: [r["expected_total_cost"] for r in rows if r["metric"] == m] for m in PLANNED}
+    complete = [i for i in range(len(groups["expected"])) if all(not math.isnan(groups[m][i]) for m in PLANNED)]
+    groups = {m: [groups[m][i] for i in complete] for m in PLANNED}
+    paper = [groups[m] for m in METRICS]
+    anova = stats.f_oneway(*paper)
+    tukey = stats.tukey_hsd(*paper)
     pairs = {
         f"{METRICS[i]} vs {METRICS[j]}": float(tukey.pvalue[i, j])
         for i in range(len(METRICS))
         for j in range(i + 1, len(METRICS))
     }
+    friedman = stats.friedmanchisquare(*paper)
+    paired = {}
+    for baseline in BASELINES:
+        t = stats.ttest_rel(groups[baseline], groups["expected"], alternative="greater")
+        wilcoxon = stats.wilcoxon(groups[baseline], groups["expected"], alternative="greater")
+        paired[baseline] = {
+            "t": float(t.statistic),
+            "df": len(complete) - 1,
+            "t_p_one_sided": float(t.pvalue),
+            "wilcoxon_W": float(wilcoxon.statistic),
+            "wilcoxon_p_one_sided": float(wilcoxon.pvalue),
+            "expected_lower_in": sum(b > e for b, e in zip(groups[baseline], groups["expected"], strict=True)),
+        }
     means = {m: float(torch.tensor(v).mean()) for m, v in groups.items()}
     ratios = {
         baseline: {
@@ -75,7 +102,7 @@ def analyse(rows: list[dict]) -> dict:
                 torch.tensor([b / e for b, e in zip(groups[baseline], groups["expected"], strict=True)]).mean()
             ),
         }
-        for baseline in ("feasibility", "average")
+        for baseline in BASELINES
     }
     return {
         "conditions": len(complete),
@@ -83,9 +110,11 @@ def analyse(rows: list[dict]) -> dict:
         "anova": {
             "F": float(anova.statistic),
             "p": float(anova.pvalue),
-            "df": [len(METRICS) - 1, 3 * len(complete) - 3],
+            "df": [len(METRICS) - 1, len(METRICS) * len(complete) - len(METRICS)],
         },
         "tukey_hsd_p": pairs,
+        "friedman": {"chi2": float(friedman.statistic), "df": len(METRICS) - 1, "p": float(friedman.pvalue)},
+        "paired_vs_expected": paired,
         "ratios": ratios,
         "groups": groups,
     }
@@ -95,17 +124,19 @@ def _bars(ax, labels: list[str], series: dict[str, list[float]], errors: dict[st
     width = 0.8 / len(series)
     positions = torch.arange(len(labels), dtype=torch.float64)
     for i, (metric, values) in enumerate(series.items()):
+        offset = (i - (len(series) - 1) / 2) * width
         ax.bar(
-            (positions + (i - 1) * width).tolist(),
+            (positions + offset).tolist(),
             values,
             width=width,
-            label=LABELS[metric],
+            label=LABELS[metric] + (" (mean, error bar: s.d. over goals)" if errors and i == 0 else ""),
             yerr=errors[metric] if errors else None,
             capsize=2,
         )
-    ax.set_xticks(positions.tolist(), labels, fontsize=7, rotation=20, ha="right")
-    ax.set_ylabel("expected total cost", fontsize=8)
-    ax.legend(fontsize=7)
+    ax.set_xticks(positions.tolist(), labels, fontsize=8, rotation=25, ha="right")
+    ax.set_ylabel("expected total cost (handover + goal)", fontsize=8)
+    ax.tick_params(axis="y", labelsize=8)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
 
 
 def run_simulation_study(
@@ -123,18 +154,29 @@ def run_simulation_study(
     rows = simulate(request, objects, goals_per_object, progress)
     result = analyse(rows)
     report.text(
-        f"{result['conditions']} (object, goal) conditions x 3 metrics; the dependent measure is the expected total "
-        "(handover + goal) cost of each metric's best plan that the PR2 reaches, under the planner's model."
+        f"{result['conditions']} (object, goal) conditions x 3 metrics (and the pooled reading of the average-cost "
+        "baseline beside them); the dependent measure is the expected total (handover + goal) cost of each metric's "
+        "best plan that the PR2 reaches, under the planner's model."
     )
     report.table(rows, "conditions")
-    summary = [{"metric": m, "mean_expected_total_cost": result["means"][m]} for m in METRICS]
+    summary = [{"metric": m, "mean_expected_total_cost": result["means"][m]} for m in PLANNED]
     report.text("## Means")
     report.table(summary, "means")
-    anova = result["anova"]
+    anova, friedman = result["anova"], result["friedman"]
     report.text(
         "## Statistics",
-        f"One-way ANOVA over metrics: F({anova['df'][0]}, {anova['df'][1]}) = {anova['F']:.2f}, p = {anova['p']:.3g}.",
-        "Tukey HSD p-values: " + ", ".join(f"{k}: {v:.3g}" for k, v in result["tukey_hsd_p"].items()) + ".",
+        f"One-way ANOVA over the three metrics (the paper's analysis): F({anova['df'][0]}, {anova['df'][1]}) = "
+        f"{anova['F']:.2f}, p = {anova['p']:.3g}. Tukey HSD p-values: "
+        + ", ".join(f"{k}: {v:.3g}" for k, v in result["tukey_hsd_p"].items())
+        + ".",
+        f"Paired (each condition planned under every metric): Friedman chi2({friedman['df']}) = "
+        f"{friedman['chi2']:.2f}, p = {friedman['p']:.3g}; against min E[C], one-sided: "
+        + "; ".join(
+            f"{b}: t({r['df']}) = {r['t']:.2f}, p = {r['t_p_one_sided']:.3g}, Wilcoxon W = {r['wilcoxon_W']:.0f}, "
+            f"p = {r['wilcoxon_p_one_sided']:.3g}, min E[C] lower in {r['expected_lower_in']}"
+            for b, r in result["paired_vs_expected"].items()
+        )
+        + ".",
         "Baseline / expected ratios (ratio of means; mean of per-condition ratios), against the paper's: "
         + "; ".join(
             f"{b}: {r['of_means']:.2f}x, {r['per_condition_mean']:.2f}x (paper ~{PAPER_RATIOS[b]:.0f}x)"
@@ -142,20 +184,18 @@ def run_simulation_study(
         )
         + ".",
     )
-    # Fig. 4: the mug's goals; Fig. 5: every object, averaged over its goals.
+    # Fig. 4: the mug's goals; Fig. 5: every object, averaged over its goals (the paper's three metrics).
     first = "mug" if "mug" in objects else objects[0]
-    figure = Figure(figsize=(9, 3.5))
+    figure = Figure(figsize=(9, 3.8), layout="constrained")
     by_goal = [r for r in rows if r["object"] == first]
     goals = list(dict.fromkeys(r["goal"] for r in by_goal))
-    _bars(
-        figure.add_subplot(1, 1, 1),
-        goals,
-        {m: [r["expected_total_cost"] for r in by_goal if r["metric"] == m] for m in METRICS},
-    )
+    ax = figure.add_subplot(1, 1, 1)
+    _bars(ax, goals, {m: [r["expected_total_cost"] for r in by_goal if r["metric"] == m] for m in METRICS})
+    ax.set_xlabel(f"goal of the {first}", fontsize=8)
     report.figure(
         figure, "fig4_goals", f"Expected total cost of each metric's plan for each goal of the {first} (Fig. 4)"
     )
-    figure = Figure(figsize=(7, 3.5))
+    figure = Figure(figsize=(8, 3.8), layout="constrained")
     series, errors = {}, {}
     for metric in METRICS:
         values = [
@@ -164,7 +204,9 @@ def run_simulation_study(
         ]
         series[metric] = [float(v.nanmean()) for v in values]
         errors[metric] = [float(v[~v.isnan()].std()) if (~v.isnan()).sum() > 1 else 0.0 for v in values]
-    _bars(figure.add_subplot(1, 1, 1), objects, series, errors)
+    ax = figure.add_subplot(1, 1, 1)
+    _bars(ax, objects, series, errors)
+    ax.set_xlabel("object", fontsize=8)
     report.figure(figure, "fig5_objects", "Expected total cost per object, mean and s.d. over its goals (Fig. 5)")
     (folder / "statistics.json").write_text(json.dumps(result, indent=2))
     report.text("Statistics: [statistics.json](statistics.json)")

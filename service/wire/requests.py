@@ -77,8 +77,8 @@ CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type"
 class CostThresholds(Strict):
     """Costs below `great` are great choices, from `great` to `bad` OK, above `bad` bad (the paper's Fig. 2)."""
 
-    great: NonNegative = 0.6
-    bad: NonNegative = 1.2
+    great: NonNegative = 4.1  # 0.6 and 1.2 weighted radians, in the paper's cost units (service.core.costs)
+    bad: NonNegative = 8.2
 
     @model_validator(mode="after")
     def _ordered(self) -> CostThresholds:
@@ -99,7 +99,7 @@ class ProblemSpec(Strict):
     rationality: Annotated[
         float, Field(ge=0, le=1000, allow_inf_nan=False, description="The choice model's lambda.")
     ] = 10.0
-    regrasp_penalty: NonNegative = 3.0
+    regrasp_penalty: NonNegative = 20.6  # 3 weighted radians, in the paper's cost units (service.core.costs)
     cost: CostSpec = WeightedDistanceCost()
     person: PersonSpec = PersonSpec()
     robot: RobotSpec = RobotSpec()

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 
 import pytest
 from typer.testing import CliRunner
@@ -46,7 +47,7 @@ def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines
         run_simulation_study(folder, SMALL, objects=["mug", "plate"], goals_per_object=2, progress=False)
     assert (first / "conditions.csv").read_text() == (second / "conditions.csv").read_text()
     rows = read_csv(first / "conditions.csv")
-    assert len(rows) == 2 * 2 * 3
+    assert len(rows) == 2 * 2 * 4  # the paper's three metrics and the pooled average beside them
     statistics = json.loads((first / "statistics.json").read_text())
     assert statistics["conditions"] == 4 and 0 <= statistics["anova"]["p"] <= 1
     assert set(statistics["tukey_hsd_p"]) == {
@@ -54,8 +55,19 @@ def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines
         "feasibility vs expected",
         "average vs expected",
     }
-    for baseline in ("feasibility", "average"):
+    for baseline in ("feasibility", "average", "average_pooled"):
         assert statistics["ratios"][baseline]["of_means"] >= 1.0
+        # The paired t statistic, recomputed from the per-condition costs.
+        groups = statistics["groups"]
+        differences = [b - e for b, e in zip(groups[baseline], groups["expected"], strict=True)]
+        n = len(differences)
+        mean = sum(differences) / n
+        sd = math.sqrt(sum((d - mean) ** 2 for d in differences) / (n - 1))
+        paired = statistics["paired_vs_expected"][baseline]
+        if sd > 0:
+            assert paired["t"] == pytest.approx(mean / (sd / math.sqrt(n)), rel=1e-9)
+        assert paired["expected_lower_in"] == sum(d > 0 for d in differences)
+    assert 0 <= statistics["friedman"]["p"] <= 1 and statistics["friedman"]["df"] == 2
     for png in ("fig4_goals.png", "fig5_objects.png"):
         assert (first / png).stat().st_size > 1000
 
