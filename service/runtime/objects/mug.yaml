@@ -4,9 +4,11 @@
 # Palm tilt (the Bw roll and pitch rows, radians) of the human grasps. A grasp of one kind tolerates some tilt of the
 # hand on the object before it becomes another (the GRASP taxonomy, Feix et al. 2016, IEEE Trans. Human-Machine
 # Systems 46(1), classifies grasps by opposition type and virtual fingers, each one over a range of hand
-# orientations). The tilt is taken up by the wrist, which in everyday tasks works within about 5 deg flexion to
-# 30 deg extension and 10 deg radial to 15 deg ulnar deviation (Palmer et al. 1985, J. Hand Surg. 10A, functional
-# wrist motion); we take +-20 deg (0.35 rad), within that range, as what a person accepts without changing grasp.
+# orientations). The tilt is taken up by the forearm and wrist, which in everyday tasks use about 50 deg of
+# pronation and of supination (Morrey et al. 1981, J. Bone Joint Surg. 63A), 5 deg flexion to 30 deg extension and
+# 10 deg radial to 15 deg ulnar deviation (Palmer et al. 1985, J. Hand Surg. 10A): spans of 25-100 deg. We take
+# +-20 deg (0.35 rad), a 40 deg span of the order of those functional ranges (the shoulder and elbow share the
+# rest), as what a person accepts without changing grasp.
 # Each grasp frees the tilt axis its contact allows (said at each grasp); the other stays 0 where tilting would lift
 # the palm or the pads off the object, or where a full turn of yaw already covers it. At the default 22.5 deg
 # spacing (pi/8) the range is gridded at -20, 0 and +20 deg: 3x the grasps of a fixed tilt.
