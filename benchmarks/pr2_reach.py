@@ -20,7 +20,7 @@ import time
 import torch
 
 from kinematics.numeric_ik import solve_numeric
-from kinematics.pr2_ik import farthest_from_limits
+from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
 from service.core.metrics import ranking
 from service.core.planner import REACH_BATCH, search
@@ -33,7 +33,7 @@ def numeric(arm, base_T_tool: torch.Tensor) -> torch.Tensor:
 
 
 def closed_form(arm, base_T_tool: torch.Tensor) -> torch.Tensor:
-    return farthest_from_limits(arm, arm.closed_form(base_T_tool))[0]
+    return farthest_from_limits(arm, solve_pr2(arm, base_T_tool))[0]
 
 
 def reachable_poses(arm, count: int) -> torch.Tensor:

@@ -8,7 +8,6 @@ import torch
 
 from kinematics.chain import SerialArm
 from kinematics.numeric_ik import solve_numeric
-from kinematics.pr2_ik import ROLL_SAMPLES, solve_pr2
 from kinematics.solution import IKSolution
 from kinematics.urdf import JointSpec, emit_urdf
 
@@ -61,9 +60,6 @@ class PR2Arm(SerialArm):
     def inverse(
         self, base_T_tool: torch.Tensor, seed: int = 0, retries: int = 10, early_stop: bool = True
     ) -> IKSolution:
-        """Numeric IK of tool poses [..., 4, 4] in `base_link`: q [..., N, 7], valid [..., N] (N = retries)."""
+        """Numeric IK of tool poses [..., 4, 4] in `base_link`: q [..., N, 7], valid [..., N] (N = retries); the
+        closed form is `kinematics.pr2_ik.solve_pr2`."""
         return solve_numeric(self, base_T_tool, seed=seed, retries=retries, early_stop=early_stop)
-
-    def closed_form(self, base_T_tool: torch.Tensor, roll_samples: int = ROLL_SAMPLES) -> IKSolution:
-        """Closed-form IK over sampled upper-arm roll angles (`kinematics.pr2_ik`): q [..., N, 7], valid [..., N]."""
-        return solve_pr2(self, base_T_tool, roll_samples)

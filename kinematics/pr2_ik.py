@@ -20,16 +20,13 @@ Every solution is verified by forward kinematics (float64) against its target.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import torch
 
 from kinematics.numeric_ik import POSITION_TOLERANCE, ROTATION_TOLERANCE
+from kinematics.pr2 import PR2Arm
 from kinematics.se3 import check_transforms, pose_error, rot_x, rot_y, rot_z
 from kinematics.solution import IKSolution
-
-if TYPE_CHECKING:
-    from kinematics.pr2 import PR2Arm
 
 ROLL_SAMPLES = 32  # upper-arm roll angles, limits included (the refinement catches narrow feasible intervals)
 REFINE_STARTS = 4  # roll samples of least violation around which a target without a solution is refined

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import torch
 
-from kinematics.pr2_ik import farthest_from_limits
+from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
 from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
@@ -88,7 +88,7 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
     ok = torch.zeros(world_T_tool.shape[0], dtype=torch.bool)
     q = torch.zeros(world_T_tool.shape[0], arm.dof, dtype=torch.float64)
     if near.any():
-        ok[near], q[near] = farthest_from_limits(arm, arm.closed_form(base_T_tool[near]))
+        ok[near], q[near] = farthest_from_limits(arm, solve_pr2(arm, base_T_tool[near]))
     return ok, q
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from kinematics import PR2Arm
-from kinematics.pr2_ik import farthest_from_limits
+from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import make_transform, pose_error
 from tests.conftest import random_configurations
 
@@ -34,7 +34,7 @@ def assert_verified(arm: PR2Arm, targets: torch.Tensor, q: torch.Tensor, valid: 
 @pytest.mark.parametrize(("seed", "at_limit"), [(31, 0.0), (32, 0.2)])
 def test_finds_at_least_999_in_1000_reachable_poses(pr2, seed, at_limit):
     targets = reachable_poses(pr2, 2000, seed, at_limit)
-    solution = pr2.closed_form(targets)
+    solution = solve_pr2(pr2, targets)
     assert solution.valid.any(-1).float().mean() >= 0.999
     assert_verified(pr2, targets, solution.q, solution.valid)
     continuous = solution.q[..., pr2.continuous]
@@ -42,16 +42,16 @@ def test_finds_at_least_999_in_1000_reachable_poses(pr2, seed, at_limit):
 
 
 def test_more_than_one_solution_per_pose_over_the_roll_samples(pr2):
-    solution = pr2.closed_form(reachable_poses(pr2, 200, 33, 0.0))
+    solution = solve_pr2(pr2, reachable_poses(pr2, 200, 33, 0.0))
     assert solution.valid.sum(-1).float().median() >= 4
 
 
 def test_deterministic_and_each_pose_answered_on_its_own(pr2):
     targets = reachable_poses(pr2, 64, 34, 0.3)
-    batch, again = pr2.closed_form(targets), pr2.closed_form(targets)
+    batch, again = solve_pr2(pr2, targets), solve_pr2(pr2, targets)
     assert torch.equal(batch.q, again.q) and torch.equal(batch.valid, again.valid)
     for i in (0, 17, 63):
-        alone = pr2.closed_form(targets[i])
+        alone = solve_pr2(pr2, targets[i])
         assert torch.equal(alone.valid, batch.valid[i])
         torch.testing.assert_close(alone.q[alone.valid], batch.q[i][batch.valid[i]], atol=1e-12, rtol=0)
 
@@ -59,12 +59,12 @@ def test_deterministic_and_each_pose_answered_on_its_own(pr2):
 def test_unreachable_poses_have_no_solution(pr2):
     far = make_transform(torch.eye(3, dtype=torch.float64), torch.tensor([3.0, 0.0, 1.0], dtype=torch.float64))
     behind = make_transform(torch.eye(3, dtype=torch.float64), torch.tensor([-0.6, -0.2, 1.0], dtype=torch.float64))
-    assert not pr2.closed_form(torch.stack((far, behind))).valid.any()
+    assert not solve_pr2(pr2, torch.stack((far, behind))).valid.any()
 
 
 def test_chooses_the_valid_solution_farthest_from_the_limits(pr2):
     targets = reachable_poses(pr2, 50, 35, 0.0)
-    solution = pr2.closed_form(targets)
+    solution = solve_pr2(pr2, targets)
     ok, chosen = farthest_from_limits(pr2, solution)
     assert torch.equal(ok, solution.valid.any(-1))
     limits = pr2.joint_limits[[0, 1, 2, 3, 5]]
@@ -79,5 +79,5 @@ def test_chooses_the_valid_solution_farthest_from_the_limits(pr2):
 def test_finds_poses_the_numeric_solver_finds(pr2):
     targets = reachable_poses(pr2, 300, 36, 0.2)
     numeric = pr2.inverse(targets, seed=0, retries=20, early_stop=False)
-    closed = pr2.closed_form(targets)
+    closed = solve_pr2(pr2, targets)
     assert not (numeric.valid.any(-1) & ~closed.valid.any(-1)).any()
