@@ -12,10 +12,10 @@ from service.wire.geometry import Angle, Coordinate, Pose, Strict
 from service.wire.objects import ObjectSpec
 
 MAX_COST = 1000.0  # cost parameters (weights, penalties, thresholds) stay below this: no cost overflows
-MAX_SEED = 2**64 - 1  # a seed is a 64-bit unsigned integer (torch's generator takes no more)
+MAX_SEED = 2**64 - 1  # a seed is a 64-bit unsigned integer
 Joints7 = Annotated[list[Angle], Field(min_length=7, max_length=7)]
 CostValue = Annotated[float, Field(ge=0, le=MAX_COST, allow_inf_nan=False)]
-Metric = Literal["expected", "average", "feasibility"]
+Metric = Literal["expected", "average", "average_pooled", "feasibility"]
 Side = Literal["right", "left"]
 AxisCount = Annotated[int, Field(ge=1, le=50)]
 
@@ -88,8 +88,9 @@ CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type"
 class CostThresholds(Strict):
     """Costs below `great` are great choices, from `great` to `bad` OK, above `bad` bad (the paper's Fig. 2)."""
 
-    great: Annotated[CostValue, Field(description="Costs below this are great choices.")] = 0.6
-    bad: Annotated[CostValue, Field(description="Costs above this are bad choices.")] = 1.2
+    # 0.6 and 1.2 weighted radians, in the paper's cost units (service.core.costs)
+    great: Annotated[CostValue, Field(description="Costs below this are great choices.")] = 4.1
+    bad: Annotated[CostValue, Field(description="Costs above this are bad choices.")] = 8.2
 
     @model_validator(mode="after")
     def _ordered(self) -> CostThresholds:
@@ -114,9 +115,9 @@ class ProblemSpec(Strict):
     rationality: Annotated[
         float, Field(ge=0, le=1000, allow_inf_nan=False, description="The choice model's lambda.")
     ] = 10.0
-    regrasp_penalty: Annotated[
+    regrasp_penalty: Annotated[  # 3 weighted radians, in the paper's cost units (service.core.costs)
         CostValue, Field(description="The cost of regrasping at the goal when no goal configuration is free.")
-    ] = 3.0
+    ] = 20.6
     cost: Annotated[CostSpec, Field(description="The person's ergonomic cost of an arm configuration.")] = (
         WeightedDistanceCost()
     )
@@ -130,7 +131,15 @@ class ProblemSpec(Strict):
         Field(ge=0, le=0.5, allow_inf_nan=False, description="Least gap between the hand and the gripper, metres."),
     ] = 0.01
     thresholds: Annotated[CostThresholds, Field(description="The great / OK / bad cost regions.")] = CostThresholds()
-    seed: Annotated[int, Field(ge=0, le=MAX_SEED, description="Seed of the PR2 IK starts (64-bit unsigned).")] = 0
+    seed: Annotated[
+        int,
+        Field(
+            ge=0,
+            le=MAX_SEED,
+            description="Seed of random draws made for a request (the user study's people), 64-bit unsigned; a "
+            "plan itself draws nothing.",
+        ),
+    ] = 0
 
 
 class PlanRequest(ProblemSpec):
