@@ -116,8 +116,15 @@ def _timeout(seconds: float) -> httpx.Timeout:
     return httpx.Timeout(seconds, connect=min(5.0, seconds))
 
 
+def bearer(token: str | None) -> dict[str, str]:
+    """The header that authenticates every request with `token` (a service with authentication on answers 401,
+    a ServiceError, to a request without an accepted one)."""
+    return {} if token is None else {"authorization": f"Bearer {token}"}
+
+
 class HandoverClient:
-    """A blocking client: `with HandoverClient(url) as client: client.plan(PlanRequest(object="mug"))`."""
+    """A blocking client: `with HandoverClient(url) as client: client.plan(PlanRequest(object="mug"))`; `token`:
+    the bearer token of a service with authentication on."""
 
     def __init__(
         self,
@@ -126,9 +133,12 @@ class HandoverClient:
         timeout_s: float = 60.0,
         retry: Retry = Retry(),
         transport: httpx.BaseTransport | None = None,
+        token: str | None = None,
     ):
         self.retry = retry
-        self.http = httpx.Client(base_url=base_url, timeout=_timeout(timeout_s), transport=transport)
+        self.http = httpx.Client(
+            base_url=base_url, timeout=_timeout(timeout_s), transport=transport, headers=bearer(token)
+        )
 
     def send(self, call: Call[T]) -> T:
         """Send a call, retrying connection failures and load shedding (503, 429: after the planner's
@@ -198,9 +208,12 @@ class AsyncHandoverClient:
         timeout_s: float = 60.0,
         retry: Retry = Retry(),
         transport: httpx.AsyncBaseTransport | None = None,
+        token: str | None = None,
     ):
         self.retry = retry
-        self.http = httpx.AsyncClient(base_url=base_url, timeout=_timeout(timeout_s), transport=transport)
+        self.http = httpx.AsyncClient(
+            base_url=base_url, timeout=_timeout(timeout_s), transport=transport, headers=bearer(token)
+        )
 
     async def send(self, call: Call[T]) -> T:
         for attempt in range(self.retry.retries + 1):

@@ -58,6 +58,9 @@ def serve(
     host: Annotated[str | None, typer.Option(help=env_help("http", HttpSettings, "host"))] = None,
     port: Annotated[int | None, typer.Option(help=env_help("http", HttpSettings, "port"))] = None,
     workers: Annotated[int | None, typer.Option(help=env_help("compute", ComputeSettings, "workers"))] = None,
+    auth_tokens_file: Annotated[
+        Path | None, typer.Option(help=env_help("http", HttpSettings, "auth_tokens_file"), metavar="FILE")
+    ] = None,
     zenoh: Annotated[
         bool | None, typer.Option("--zenoh/--no-zenoh", help=env_help("zenoh", ZenohSettings, "enabled"))
     ] = None,
@@ -77,7 +80,7 @@ def serve(
 
     try:
         settings = Settings.from_env(
-            http={"host": host, "port": port},
+            http={"host": host, "port": port, "auth_tokens_file": auth_tokens_file},
             compute={"workers": workers},
             zenoh={
                 "enabled": zenoh,
@@ -90,10 +93,12 @@ def serve(
         typer.echo(str(error), err=True)
         raise typer.Exit(2) from error
     url = f"http://{settings.http.host}:{settings.http.port}"
+    secured = settings.http.auth_tokens is not None or settings.http.auth_tokens_file is not None
     typer.echo(
         f"Handover planner on {url} (API docs at {url}/docs). A first request:\n"
         f"  curl -s {url}/v1/plan -H 'content-type: application/json' "
-        """-d '{"object": "mug", "goals": ["shelf_right_upright"], "top_k": 3}'""",
+        + ("""-H "authorization: Bearer $TOKEN" """ if secured else "")
+        + """-d '{"object": "mug", "goals": ["shelf_right_upright"], "top_k": 3}'""",
         err=True,
     )
     if settings.zenoh.enabled:

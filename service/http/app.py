@@ -21,6 +21,7 @@ from fastapi import FastAPI, Query, Request, Response
 from pydantic import BaseModel
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.http.auth import require_tokens
 from service.http.bodies import json_body
 from service.http.errors import ApiError, error_response, install_error_handlers
 from service.http.metrics import HttpMetrics
@@ -150,6 +151,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     install_error_handlers(app)
     with_request_schemas(app, [PlanRequest, EvaluateRequest])
 
+    require_tokens(app, settings.http.tokens())  # inside Observed, which counts its 401s
     app.add_middleware(Observed)
 
     @app.post(

@@ -7,12 +7,14 @@ A field `name` of section `section` is read from `HANDOVER_<SECTION>_<NAME>` (e.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from service.runtime.errors import SettingsError
+from service.runtime.tokens import file_tokens, listed_tokens
 from service.wire.zenoh import DEFAULT_ENDPOINT, Mode
 
 ENV_PREFIX = "HANDOVER_"
@@ -23,10 +25,36 @@ class Section(BaseModel):
 
 
 class HttpSettings(Section):
-    """Where the HTTP service listens."""
+    """Where the HTTP service listens, and the bearer tokens it accepts (none: no authentication)."""
 
     host: Annotated[str, Field(description="Address to listen on.")] = "127.0.0.1"
     port: Annotated[int, Field(ge=0, le=65535, description="Port to listen on.")] = 8000
+    auth_tokens: Annotated[
+        SecretStr | None, Field(description="Bearer tokens accepted, comma-separated (a secret, never printed).")
+    ] = None
+    auth_tokens_file: Annotated[
+        Path | None, Field(description="File of the bearer tokens accepted, one a line ('#' starts a comment).")
+    ] = None
+
+    @field_validator("auth_tokens")
+    @classmethod
+    def _listed(cls, value: SecretStr | None) -> SecretStr | None:
+        if value is not None:
+            listed_tokens(value.get_secret_value())
+        return value
+
+    @field_validator("auth_tokens_file")
+    @classmethod
+    def _readable(cls, value: Path | None) -> Path | None:
+        if value is not None:
+            file_tokens(value)
+        return value
+
+    def tokens(self) -> list[str]:
+        """The bearer tokens accepted, from both settings; none when neither is set (authentication off).
+        ValueError naming the setting (never a token) for a file that cannot be read or a bad token."""
+        listed = [] if self.auth_tokens is None else listed_tokens(self.auth_tokens.get_secret_value())
+        return listed + ([] if self.auth_tokens_file is None else file_tokens(self.auth_tokens_file))
 
 
 class ComputeSettings(Section):
