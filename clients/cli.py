@@ -4,7 +4,7 @@ commands). Torch-free, like the rest of `clients`; its help and defaults come fr
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -12,6 +12,9 @@ from service.wire import RegionSpec
 from service.wire.fields import RESOLUTION_DEFAULT, help_of
 from service.wire.zenoh import DEFAULT_ENDPOINT
 from service.wire.zenoh import Mode as ZenohMode
+
+if TYPE_CHECKING:
+    from clients.zenoh import ZenohClient
 
 robot_app = typer.Typer(
     help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True, add_completion=False
@@ -25,8 +28,35 @@ Connect = Annotated[
     list[str] | None,
     typer.Option("--connect", help=f"zenoh endpoint of a planner or router; repeatable (default {DEFAULT_ENDPOINT})."),
 ]
-Mode = Annotated[ZenohMode, typer.Option("--mode", help="zenoh session mode (client: of a router).")]
+Mode = Annotated[
+    ZenohMode | None,
+    typer.Option(
+        "--mode", help="zenoh session mode (client: of a router); default peer, or the --zenoh-config file's."
+    ),
+]
+ZenohConfig = Annotated[
+    Path | None,
+    typer.Option(
+        "--zenoh-config",
+        metavar="FILE",
+        help="zenoh configuration file (JSON5, as zenohd's -c takes it: TLS, user/password); the options win.",
+    ),
+]
 Joints = tuple[float, float, float, float, float, float, float]
+
+
+def zenoh_client(
+    connect: list[str] | None, mode: ZenohMode | None, config: Path | None, timeout_s: float = 60.0
+) -> ZenohClient:
+    """The robot's zenoh client; a bad --zenoh-config file is a bad parameter (exit 2), said in one plain line."""
+    from clients.zenoh import ZenohClient
+    from service.wire.zenoh import ZenohConfigError
+
+    try:
+        return ZenohClient(connect or None, mode=mode, timeout_s=timeout_s, config_file=config)
+    except ZenohConfigError as error:
+        typer.echo(f"Error: --zenoh-config: {error}", err=True)
+        raise typer.Exit(2) from error
 
 
 @robot_app.command("plan")
@@ -65,7 +95,8 @@ def plan(
     dry_run: Annotated[bool, typer.Option(help="Print the commands as JSON instead of publishing them.")] = False,
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the plan (and the joint state).")] = 60.0,
     connect: Connect = None,
-    mode: Mode = "peer",
+    mode: Mode = None,
+    zenoh_config: ZenohConfig = None,
 ) -> None:
     """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2.
 
@@ -86,7 +117,7 @@ def plan(
     )
     from clients.messages import JointState
     from clients.urdf import UrdfError
-    from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError, ZenohClient
+    from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError
     from service.wire.fields import plan_request
 
     try:
@@ -99,7 +130,7 @@ def plan(
         typer.echo(f"Error: --urdf {urdf}: {error}", err=True)
         raise typer.Exit(2) from error
     motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode, timeout_s=timeout) as client:
+    with zenoh_client(connect, mode, zenoh_config, timeout) as client:
         try:
             if arm is None:
                 arm = arm_model(client.pr2_urdf())
@@ -137,11 +168,9 @@ def plan(
 
 
 @robot_app.command()
-def planners(connect: Connect = None, mode: Mode = "peer") -> None:
+def planners(connect: Connect = None, mode: Mode = None, zenoh_config: ZenohConfig = None) -> None:
     """List the planners running now (their zenoh liveliness tokens), one instance a line."""
-    from clients.zenoh import ZenohClient
-
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode) as client:
+    with zenoh_client(connect, mode, zenoh_config) as client:
         found = client.planners()
     if not found:
         typer.echo("no planner answered", err=True)

@@ -17,6 +17,7 @@ import time
 import uuid
 from collections.abc import Sequence
 from concurrent.futures import Future
+from os import PathLike
 from typing import Any, TypeVar
 
 import zenoh
@@ -35,9 +36,12 @@ from service.wire.zenoh import (
     URDF_ENCODING,
     Mode,
     chunk,
+    init_logging,
+    open_session,
     plan_key,
     planner_key,
     request_key,
+    resolve,
     retry_after_of,
     session_config,
     status_of,
@@ -72,21 +76,26 @@ def matching(publisher: zenoh.Publisher) -> bool:
 class ZenohClient:
     """A blocking client: `with ZenohClient(["tcp/127.0.0.1:7447"]) as client: client.plan(PlanRequest(...))`.
 
-    Its session is a peer connecting to `connect` and listening on `listen` (none by default), or a client of a
-    router with `mode="client"`; multicast scouting is off. Open it after any fork, in the process that uses it.
+    Its session is a peer connecting to `connect` (`tcp/127.0.0.1:7447` by default) and listening on `listen`
+    (none by default), or a client of a router with `mode="client"`; multicast scouting is off. `config_file`: a
+    zenoh configuration file (TLS, user/password, ...; ZenohConfigError if zenoh cannot read it), whose mode and
+    endpoints stand for those not given. Open it after any fork, in the process that uses it.
     """
 
     def __init__(
         self,
-        connect: Sequence[str] = (DEFAULT_ENDPOINT,),
+        connect: Sequence[str] | None = None,
         *,
-        mode: Mode = "peer",
-        listen: Sequence[str] = (),
+        mode: Mode | None = None,
+        listen: Sequence[str] | None = None,
         timeout_s: float = 60.0,
         retry: Retry = Retry(retries=5),
+        config_file: str | PathLike[str] | None = None,
     ):
         self.timeout_s, self.retry = timeout_s, retry
-        self.session = zenoh.open(session_config(mode, listen, connect))
+        init_logging(None)  # zenoh's own logs on stdout only if RUST_LOG asks: stdout is the robot's output
+        chosen, listen, connect = resolve(config_file, mode, listen, connect, lambda _: ([], [DEFAULT_ENDPOINT]))
+        self.session = open_session(session_config(chosen, listen, connect, config_file), config_file)
         self._lock = threading.Lock()
         self._subscribers: dict[str, zenoh.Subscriber[None]] = {}
         self._pending: dict[str, Future[PlanResponse]] = {}

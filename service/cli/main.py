@@ -71,6 +71,9 @@ def serve(
     zenoh_connect: Annotated[
         list[str] | None, typer.Option(help=f"{env_help('zenoh', ZenohSettings, 'connect')} Repeatable.")
     ] = None,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help=env_help("zenoh", ZenohSettings, "config_file"), metavar="FILE")
+    ] = None,
 ) -> None:
     """Run the HTTP planning service, and zenoh with --zenoh (settings from HANDOVER_* variables, overridden by
     these options)."""
@@ -87,6 +90,7 @@ def serve(
                 "mode": zenoh_mode,
                 "listen": zenoh_listen or None,
                 "connect": zenoh_connect or None,
+                "config_file": zenoh_config,
             },
         )
     except SettingsError as error:

@@ -15,7 +15,7 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from service.runtime.errors import SettingsError
 from service.runtime.tokens import file_tokens, listed_tokens
-from service.wire.zenoh import DEFAULT_ENDPOINT, Mode
+from service.wire.zenoh import DEFAULT_ENDPOINT, Mode, load_config, resolve
 
 ENV_PREFIX = "HANDOVER_"
 
@@ -149,23 +149,52 @@ class LimitSettings(Section):
 Endpoints = Annotated[list[str], NoDecode]
 
 
+def service_endpoints(mode: Mode) -> tuple[list[str], list[str]]:
+    """A planner's default listen and connect endpoints: a client connects to a router on loopback, a peer or
+    router listens there."""
+    return ([], [DEFAULT_ENDPOINT]) if mode == "client" else ([DEFAULT_ENDPOINT], [])
+
+
 class ZenohSettings(Section):
     """Whether the service speaks zenoh, its session's mode and endpoints (comma-separated in the environment;
-    an empty string is none). A peer or router listens on `tcp/127.0.0.1:7447` by default and connects nowhere;
-    a client listens nowhere and connects to a router there."""
+    an empty string is none), and a zenoh configuration file. A peer or router listens on `tcp/127.0.0.1:7447` by
+    default and connects nowhere; a client listens nowhere and connects to a router there. With a file, the mode
+    and endpoints set here win, the file's stand for the others (`session`)."""
 
     enabled: Annotated[bool, Field(description="Serve over zenoh too.")] = False
     mode: Annotated[Mode, Field(description="zenoh session mode.")] = "peer"
     listen: Annotated[Endpoints, Field(description="zenoh endpoints to listen on.")] = [DEFAULT_ENDPOINT]
     connect: Annotated[Endpoints, Field(description="zenoh endpoints to connect to.")] = []
+    config_file: Annotated[
+        Path | None,
+        Field(description="zenoh configuration file (JSON5, as zenohd's -c takes it): TLS, user/password, access."),
+    ] = None
 
     @model_validator(mode="before")
     @classmethod
     def _defaults(cls, values: Any) -> Any:
-        if not isinstance(values, dict):
+        if not isinstance(values, dict) or values.get("config_file") is not None:
             return values
-        listen, connect = ([], [DEFAULT_ENDPOINT]) if values.get("mode") == "client" else ([DEFAULT_ENDPOINT], [])
+        listen, connect = service_endpoints(values.get("mode", "peer"))
         return {"listen": listen, "connect": connect} | values
+
+    @field_validator("config_file")
+    @classmethod
+    def _loads(cls, value: Path | None) -> Path | None:
+        if value is not None:
+            load_config(value)
+        return value
+
+    def session(self) -> tuple[Mode, list[str], list[str]]:
+        """The session's mode and endpoints: those set, else the configuration file's, else the defaults."""
+        given = self.model_fields_set
+        return resolve(
+            self.config_file,
+            self.mode if "mode" in given else None,
+            self.listen if "listen" in given else None,
+            self.connect if "connect" in given else None,
+            service_endpoints,
+        )
 
     @field_validator("listen", "connect", mode="before")
     @classmethod

@@ -9,9 +9,10 @@ other with an `ErrorBody`; only a URDF (`PR2_URDF_KEY`) is answered as `URDF_ENC
 from __future__ import annotations
 
 import json
+import os
 import re
-from collections.abc import Sequence
-from typing import Literal
+from collections.abc import Callable, Sequence
+from typing import Any, Literal
 
 import zenoh
 
@@ -34,6 +35,71 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
 
 Mode = Literal["peer", "client", "router"]
+Defaults = Callable[[Mode], tuple[list[str], list[str]]]  # a mode's listen and connect endpoints
+RUST_SOURCE = re.compile(r" at \S+\.rs:\d+\.?$")  # where in zenoh's sources an error was raised
+_logging_started: list[bool] = []
+
+
+class ZenohConfigError(ValueError):
+    """A zenoh configuration file that zenoh cannot read or open a session with; the message names the file and
+    gives zenoh's reason."""
+
+
+def zenoh_message(error: Exception) -> str:
+    """zenoh's error message, without the place in its Rust sources."""
+    return RUST_SOURCE.sub("", str(error))
+
+
+def init_logging(default: str | None) -> None:
+    """Send zenoh's own logs to stdout as `RUST_LOG` says (e.g. `RUST_LOG=zenoh=debug`), else at `default`
+    (None: no logs); once per process, the first call's default holding."""
+    if not _logging_started:
+        _logging_started.append(True)
+        if default is None:
+            zenoh.try_init_log_from_env()
+        else:
+            zenoh.init_log_from_env_or(default)
+
+
+def load_config(path: str | os.PathLike[str]) -> zenoh.Config:
+    """A zenoh configuration file (JSON5, JSON or YAML, zenoh's own format, as `zenohd -c` takes it);
+    ZenohConfigError naming it."""
+    try:
+        return zenoh.Config.from_file(os.fspath(path))
+    except zenoh.ZError as error:
+        raise ZenohConfigError(f"zenoh configuration file {path}: {zenoh_message(error)}") from error
+
+
+def resolve(
+    file: str | os.PathLike[str] | None,
+    mode: Mode | None,
+    listen: Sequence[str] | None,
+    connect: Sequence[str] | None,
+    defaults: Defaults,
+) -> tuple[Mode, list[str], list[str]]:
+    """A session's mode and endpoints: each the one given (not None), else the configuration file's (an empty
+    list in it counting as none), else `defaults(mode)`'s."""
+    config, pristine = (zenoh.Config() if file is None else load_config(file)), zenoh.Config()
+
+    def found(key: str) -> Any:
+        value = json.loads(config.get_json(key))
+        return None if value == json.loads(pristine.get_json(key)) else value
+
+    chosen: Mode = mode or found("mode") or "peer"
+    default_listen, default_connect = defaults(chosen)
+
+    def endpoints(key: str, given: Sequence[str] | None, default: list[str]) -> list[str]:
+        if given is not None:
+            return list(given)
+        value = found(key)
+        value = value.get(chosen) if isinstance(value, dict) else value  # per-mode endpoints
+        return list(value) if value else default
+
+    return (
+        chosen,
+        endpoints("listen/endpoints", listen, default_listen),
+        endpoints("connect/endpoints", connect, default_connect),
+    )
 
 
 def chunk(name: str, value: str) -> str:
@@ -81,12 +147,29 @@ def retry_after_of(encoding: object) -> int | None:
     return int(match.group(2)) if match and match.group(2) else None
 
 
-def session_config(mode: Mode, listen: Sequence[str], connect: Sequence[str]) -> zenoh.Config:
-    """A zenoh configuration with exactly these endpoints (none implied) and multicast scouting off."""
-    config = zenoh.Config()
+def session_config(
+    mode: Mode, listen: Sequence[str], connect: Sequence[str], file: str | os.PathLike[str] | None = None
+) -> zenoh.Config:
+    """A zenoh configuration with this mode and exactly these endpoints (none implied): the configuration file's
+    (TLS, user/password, access control, ...) if any, else zenoh's defaults, with multicast scouting off and quick
+    reconnection unless the file sets them. ZenohConfigError naming a bad file."""
+    config = zenoh.Config() if file is None else load_config(file)
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    config.insert_json5("connect/retry", json.dumps(RECONNECT))
-    config.insert_json5("scouting/multicast/enabled", "false")
+    if json.loads(config.get_json("connect/retry")) is None:
+        config.insert_json5("connect/retry", json.dumps(RECONNECT))
+    if json.loads(config.get_json("scouting/multicast/enabled")) is None:
+        config.insert_json5("scouting/multicast/enabled", "false")
     return config
+
+
+def open_session(config: zenoh.Config, file: str | os.PathLike[str] | None) -> zenoh.Session:
+    """A zenoh session; ZenohConfigError naming the configuration file if zenoh cannot open one with it (e.g. a
+    missing certificate or password dictionary)."""
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as error:
+        if file is None:
+            raise
+        raise ZenohConfigError(f"zenoh configuration file {file}: {zenoh_message(error)}") from error

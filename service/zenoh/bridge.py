@@ -39,6 +39,8 @@ from service.wire.zenoh import (
     URDF_ENCODING,
     alive_key,
     encoding,
+    init_logging,
+    open_session,
     planner_key,
     session_config,
 )
@@ -74,8 +76,10 @@ class ZenohBridge:
     async def __aenter__(self) -> ZenohBridge:
         self.loop = asyncio.get_running_loop()
         z = self.planning.settings.zenoh
-        config = session_config(z.mode, z.listen, z.connect)
-        self.session = await anyio.to_thread.run_sync(zenoh.open, config)
+        init_logging("error")  # zenoh's own logs, as RUST_LOG says
+        mode, listen, connect = z.session()
+        config = session_config(mode, listen, connect, z.config_file)
+        self.session = await anyio.to_thread.run_sync(open_session, config, z.config_file)
         self.instance = str(self.session.zid())
         declare = self.session.declare_queryable
         own_plan, own_evaluate = planner_key(self.instance, "plan"), planner_key(self.instance, "evaluate")
@@ -88,7 +92,8 @@ class ZenohBridge:
             self.session.declare_subscriber(REQUESTS_SUBSCRIPTION, self._on_request),
             self.session.liveliness().declare_token(alive_key(self.instance)),
         ]
-        logger.info("zenoh %s %s: listen %s, connect %s", z.mode, alive_key(self.instance), z.listen, z.connect)
+        configured = f", configuration file {z.config_file}" if z.config_file else ""
+        logger.info("zenoh %s %s: listen %s, connect %s%s", mode, alive_key(self.instance), listen, connect, configured)
         return self
 
     async def __aexit__(self, *exc: object) -> None:
