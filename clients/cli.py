@@ -3,7 +3,7 @@ commands). Torch-free, like the rest of `clients`; its help and defaults come fr
 
 import dataclasses
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import TYPE_CHECKING, List, Optional, Tuple
 
 import typer
 from typing_extensions import Annotated
@@ -13,6 +13,9 @@ from service.wire import RegionSpec
 from service.wire.fields import RESOLUTION_DEFAULT, help_of
 from service.wire.zenoh import DEFAULT_ENDPOINT
 from service.wire.zenoh import Mode as ZenohMode
+
+if TYPE_CHECKING:
+    from clients.zenoh import ZenohClient
 
 robot_app = typer.Typer(
     help="The robot side: plan over zenoh and execute the plan on the PR2.", no_args_is_help=True, add_completion=False
@@ -26,8 +29,35 @@ Connect = Annotated[
     Optional[List[str]],
     typer.Option("--connect", help=f"zenoh endpoint of a planner or router; repeatable (default {DEFAULT_ENDPOINT})."),
 ]
-Mode = Annotated[ZenohMode, typer.Option("--mode", help="zenoh session mode (client: of a router).")]
+Mode = Annotated[
+    Optional[ZenohMode],
+    typer.Option(
+        "--mode", help="zenoh session mode (client: of a router); default peer, or the --zenoh-config file's."
+    ),
+]
+ZenohConfig = Annotated[
+    Optional[Path],
+    typer.Option(
+        "--zenoh-config",
+        metavar="FILE",
+        help="zenoh configuration file (JSON5, as zenohd's -c takes it: TLS, user/password); the options win.",
+    ),
+]
 Joints = Tuple[float, float, float, float, float, float, float]
+
+
+def zenoh_client(
+    connect: Optional[List[str]], mode: Optional[ZenohMode], config: Optional[Path], timeout_s: float = 60.0
+) -> "ZenohClient":
+    """The robot's zenoh client; a bad --zenoh-config file is a bad parameter (exit 2), said in one plain line."""
+    from clients.zenoh import ZenohClient
+    from service.wire.zenoh import ZenohConfigError
+
+    try:
+        return ZenohClient(connect or None, mode=mode, timeout_s=timeout_s, config_file=config)
+    except ZenohConfigError as error:
+        typer.echo(f"Error: --zenoh-config: {error}", err=True)
+        raise typer.Exit(2) from error
 
 
 @robot_app.command("plan")
@@ -75,7 +105,8 @@ def plan(
     ] = None,
     timeout: Annotated[float, typer.Option(min=0.1, help="Seconds to wait for the plan (and the joint state).")] = 60.0,
     connect: Connect = None,
-    mode: Mode = "peer",
+    mode: Mode = None,
+    zenoh_config: ZenohConfig = None,
 ) -> None:
     """Plan a handover over zenoh, then send the arm's trajectory and the gripper's release to the PR2.
 
@@ -97,7 +128,7 @@ def plan(
     )
     from clients.messages import JointState
     from clients.urdf import UrdfError
-    from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError, ZenohClient
+    from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError
     from service.wire.fields import plan_request
 
     try:
@@ -113,7 +144,7 @@ def plan(
     keys = Keys.of(robot_id, wire)
     if joint_states is not None:
         keys = dataclasses.replace(keys, joint_states=joint_states)
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode, timeout_s=timeout) as client:
+    with zenoh_client(connect, mode, zenoh_config, timeout) as client:
         try:
             if arm is None:
                 arm = arm_model(client.pr2_urdf())
@@ -156,7 +187,7 @@ def plan(
 @robot_app.command()
 def ros1(
     connect: Connect = None,
-    mode: Mode = "peer",
+    mode: Mode = None,
     approach: Annotated[float, typer.Option(min=0.0, help="Pre-handover back-off of the tool, metres.")] = 0.1,
     velocity_scale: Annotated[float, typer.Option(min=0.01, max=1.0, help="Fraction of the velocity limits.")] = 0.5,
     pull_effort: Annotated[
@@ -175,11 +206,9 @@ def ros1(
 
 
 @robot_app.command()
-def planners(connect: Connect = None, mode: Mode = "peer") -> None:
+def planners(connect: Connect = None, mode: Mode = None, zenoh_config: ZenohConfig = None) -> None:
     """List the planners running now (their zenoh liveliness tokens), one instance a line."""
-    from clients.zenoh import ZenohClient
-
-    with ZenohClient(connect or [DEFAULT_ENDPOINT], mode=mode) as client:
+    with zenoh_client(connect, mode, zenoh_config) as client:
         found = client.planners()
     if not found:
         typer.echo("no planner answered", err=True)
