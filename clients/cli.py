@@ -202,7 +202,7 @@ def ros1(
     from clients.ros1_node import Release, run
 
     motion = Motion(approach_m=approach, velocity_scale=velocity_scale)
-    run(connect or [DEFAULT_ENDPOINT], mode, motion, Release(pull_effort, pull_timeout), timeout)
+    run(connect or [DEFAULT_ENDPOINT], mode or "peer", motion, Release(pull_effort, pull_timeout), timeout)
 
 
 @robot_app.command()
