@@ -30,8 +30,8 @@ from tests.zenoh_live import Planner, robot_process
 
 SMALL_SEARCHES = {  # anything bigger is refused (413) before any work; what is admitted takes a second at most
     "HANDOVER_LIMITS_MAX_CANDIDATES": "1000",
-    "HANDOVER_LIMITS_MAX_HUMAN_IK_TARGETS": "5000",
-    "HANDOVER_LIMITS_MAX_IK_SOLUTIONS": "400000",
+    "HANDOVER_LIMITS_MAX_HUMAN_IK_TARGETS": "20000",
+    "HANDOVER_LIMITS_MAX_IK_SOLUTIONS": "1500000",
     "HANDOVER_LIMITS_MAX_LISTED_CONFIGURATIONS": "20000",
     "HANDOVER_COMPUTE_WORKERS": "2",
 }

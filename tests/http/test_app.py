@@ -179,7 +179,7 @@ def test_searches_over_the_limits_give_413_naming_the_limit_at_once(http):
     evaluation = {"object": "mug", "human_resolution": fine["human_resolution"]}
     pose = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
     evaluated = http.post("/v1/evaluate", json={**evaluation, "world_T_object": pose, "object_T_tool": pose})
-    assert "configurations to list" in only_error(evaluated, 413)["msg"]
+    assert "HANDOVER_LIMITS_MAX_HUMAN_IK_TARGETS" in only_error(evaluated, 413)["msg"]
     assert time.perf_counter() - start < 2.0  # counted, not built
     assert_serving(http)
 

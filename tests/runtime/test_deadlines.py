@@ -50,13 +50,13 @@ def test_scoring_stops_between_chunks():
 
 
 def test_the_reach_stops_between_batches():
-    # The PR2 across at 1.3 m reaches few candidates: ~7,000 checked in ~110 batches of 64 (~4 s) for 100 plans.
+    # The PR2 across at 1.4 m reaches few candidates: ~24,000 checked in ~370 batches of 64 (0.3-0.5 s) for 100 plans.
     request = PlanRequest.model_validate(
-        {"object": "mug", "top_k": 100, "human_resolution": {"metres": 0.05, "radians": 1.0}, "robot": {"x": 1.3}}
+        {"object": "mug", "top_k": 100, "human_resolution": {"metres": 0.05, "radians": 1.0}, "robot": {"x": 1.4}}
     )
     problem = build_problem(request)
     scored = planner.search(problem, region(request.region))
-    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.5, "checking the PR2's reach")
+    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.1, "checking the PR2's reach")
     assert late < OVERSHOOT_S
 
 
