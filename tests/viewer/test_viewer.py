@@ -2,12 +2,13 @@
 the metrics side by side, the person's grasps, another object and goal."""
 
 from collections.abc import Iterator
+from typing import get_args
 
 import pytest
 
 from service.viewer.app import NO_GOAL, Viewer
 from service.viewer.sources import LocalSource
-from service.wire import PlanRequest
+from service.wire import Metric, PlanRequest
 from tests.live import TINY_PLAN
 from tests.viewer.test_sources import free_port
 
@@ -29,8 +30,8 @@ def test_comparing_the_metrics_shows_the_best_plan_of_each_side_by_side(viewer):
         best = viewer.plan(viewer.request(metric)).plans[0]
         assert drawing.visible and drawing.robot_q == best.robot_q, metric
         offsets.append(drawing.frame.position[1])
-    assert sorted(viewer.comparison) == ["average", "expected", "feasibility"]
-    assert offsets == sorted(offsets) and len(set(offsets)) == 3  # side by side along y
+    assert sorted(viewer.comparison) == sorted(get_args(Metric))  # every metric of the wire
+    assert offsets == sorted(offsets) and len(set(offsets)) == len(offsets)  # side by side along y
     viewer.compare.value = False
     assert viewer.drawing.visible and not any(d.visible for d in viewer.comparison.values())
 
