@@ -34,7 +34,7 @@ from clients.messages import (
     PoseStamped,
     Pr2GripperCommand,
 )
-from service.wire import Pose
+from service.wire import PlannedPose
 
 Wire = Literal["json", "ros1", "ros2"]
 WIRES: tuple[Wire, ...] = ("json", "ros1", "ros2")
@@ -167,7 +167,7 @@ def _to_ros(store: Typestore, wire: Wire, message: BaseModel) -> Any:
             time_from_start=time(value.time_from_start, "Duration"),
         )
 
-    def pose(value: Pose) -> Any:
+    def pose(value: PlannedPose) -> Any:
         p, q = value.position, value.orientation
         return t["geometry_msgs/msg/Pose"](
             position=t["geometry_msgs/msg/Point"](x=p.x, y=p.y, z=p.z),
