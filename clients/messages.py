@@ -11,7 +11,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from typing_extensions import Annotated
 
-from service.wire import FiniteFloat, Pose
+from service.wire import FiniteFloat, PlannedPose
 
 NANOS = 1_000_000_000
 
@@ -107,10 +107,11 @@ class JointState(Message):
 
 
 class PoseStamped(Message):
-    """`geometry_msgs/PoseStamped`: the handover pose of the tool, in the planner's `world` frame."""
+    """`geometry_msgs/PoseStamped`: the handover pose of the tool, in the planner's `world` frame (a pose the
+    planner computed: finite, not bounded to the workspace)."""
 
     header: Header = Header()
-    pose: Pose
+    pose: PlannedPose
 
 
 class JointControllerState(Message):

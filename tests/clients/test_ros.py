@@ -23,7 +23,7 @@ from clients.messages import (
     PoseStamped,
     Pr2GripperCommand,
 )
-from service.wire import Pose
+from service.wire import PlannedPose
 from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
 
 GRIPPER_MSG = (Path(ros.__file__).parent / "msg" / "Pr2GripperCommand.msg").read_text()
@@ -44,7 +44,7 @@ MESSAGES = {
     ),
     "PoseStamped": PoseStamped(
         header=Header(stamp=STAMP, frame_id="world"),
-        pose=Pose.model_validate(
+        pose=PlannedPose.model_validate(
             {"position": {"x": 0.5, "y": -0.1, "z": 1.2}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.6, "w": 0.8}}
         ),
     ),
