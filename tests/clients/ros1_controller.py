@@ -5,7 +5,8 @@
 It publishes the arm's joint states (the joints of the PR2's right arm at POSITIONS) and the gripper controller's
 state (a steady effort, then, PULL_DELAY_S after the trajectory's end, the person's pull: 20 N more), sends REQUEST
 to `/handover_robot/request` once the node listens, records the trajectory, pose and gripper command it receives
-and the node's status lines, and prints them as one JSON line (after the gripper command, or 90 s).
+and the node's status lines, and prints them as one JSON line (after the gripper command and the node's report of
+it, or 90 s).
 """
 
 import json
@@ -71,6 +72,9 @@ def main(request, positions, pull_delay_s):
         if not sent and (seen["status"] or now > deadline - 85):  # the node's "ready" may come before we listen
             requests.publish(String(data=request))
             sent = True
+        time.sleep(0.05)
+    settle = time.monotonic() + 10  # the node reports the release after sending it: wait for that line too
+    while done.is_set() and "released" not in [s["event"] for s in seen["status"]] and time.monotonic() < settle:
         time.sleep(0.05)
     print(json.dumps(seen), flush=True)
 
