@@ -31,7 +31,7 @@ from tests.zenoh_live import Planner, robot_process
 SMALL_SEARCHES = {  # anything bigger is refused (413) before any work; what is admitted takes a second at most
     "HANDOVER_LIMITS_MAX_CANDIDATES": "1000",
     "HANDOVER_LIMITS_MAX_HUMAN_IK_TARGETS": "20000",
-    "HANDOVER_LIMITS_MAX_IK_SOLUTIONS": "1500000",
+    "HANDOVER_LIMITS_MAX_IK_SOLUTIONS": "3000000",
     "HANDOVER_LIMITS_MAX_LISTED_CONFIGURATIONS": "20000",
     "HANDOVER_COMPUTE_WORKERS": "2",
 }
@@ -192,7 +192,7 @@ def plans(draw: st.DrawFn) -> dict[str, Any]:
         **draw(problems(admissible)),
         "metric": draw(st.sampled_from(["expected", "average", "feasibility"])),
         "region": {"counts": counts, "orientations": sizes(draw, [1, 4], st.integers(1, 4096), admissible)},
-        "top_k": draw(st.integers(1, 100)),
+        "top_k": sizes(draw, [1, 3], st.integers(1, 100), admissible),  # plans in detail count in the IK solutions
     }
 
 
