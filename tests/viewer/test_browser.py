@@ -1,7 +1,7 @@
 """The viewer in a real browser: a viser server on a free loopback port, showing a small plan, opened by the
 distribution's Chromium (headless, software WebGL), driven by playwright.
 
-Set HANDOVER_VIEWER_SCREENSHOT to a PNG path to keep the screenshot (docs/figures/viewer.png is made so)."""
+Set VIEWER_SCREENSHOT to a PNG path to keep the screenshot (docs/figures/viewer.png is made so)."""
 
 from __future__ import annotations
 
@@ -136,7 +136,7 @@ def test_the_screenshot_shows_the_scene(page):
         chroma = scene - scene.mean(-1, keepdims=True)
         along = chroma @ direction
         assert (along > 0.8 * np.linalg.norm(hue - hue.mean())).sum() > 20, colour
-    if path := os.environ.get("HANDOVER_VIEWER_SCREENSHOT"):
+    if path := os.environ.get("VIEWER_SCREENSHOT"):
         opened.screenshot(path=path)
 
 
