@@ -19,7 +19,7 @@ from typing import Any
 import httpx
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from service.runtime.catalog import builtin_names, builtin_object
@@ -202,6 +202,49 @@ def evaluations(draw: st.DrawFn) -> dict[str, Any]:
     return {**draw(problems(admissible)), "world_T_object": draw(poses()), "object_T_tool": draw(poses())}
 
 
+SMALL_PLAN = {
+    "object": "mug",
+    "region": {"counts": [1, 1, 1], "orientations": 1},
+    "human_resolution": {"metres": 0.1, "radians": 2.0},
+    "robot_resolution": {"metres": 0.1, "radians": 2.0},
+    "top_k": 1,
+}
+# Small searches at the ends of every other range: always admitted, so they reach the planner.
+AT_THE_ENDS = [
+    {
+        **SMALL_PLAN,
+        "person": {"x": -10.0, "y": 10.0, "heading": 2 * math.pi, "stature": 0.5, "side": "left"},
+        "robot": {"x": 10.0, "y": -10.0, "heading": -2 * math.pi, "torso": 0.33},
+    },
+    {
+        **SMALL_PLAN,
+        "rationality": 1000.0,
+        "regrasp_penalty": 1000.0,
+        "thresholds": {"great": 0.0, "bad": 1000.0},
+        "clearance": 0.5,
+        "seed": MAX_SEED,
+    },
+    {
+        **SMALL_PLAN,
+        "rationality": 0.0,
+        "cost": {"type": "weighted_distance", "rest": [2 * math.pi] * 7, "weights": [1000.0] * 7},
+    },
+    {
+        **SMALL_PLAN,
+        "cost": {"type": "rula"},
+        "person": {"stature": 2.5},
+        "swivel_samples": 1,
+        "metric": "average_pooled",
+    },
+    {**SMALL_PLAN, "goals": ["shelf_right_upright"], "top_k": 100, "metric": "feasibility"},
+    {
+        **SMALL_PLAN,
+        "human_resolution": {"metres": 10.0, "radians": 2 * math.pi},
+        "robot_resolution": {"metres": 10.0, "radians": 2 * math.pi},
+    },
+]
+
+
 def test_valid_but_extreme_plans_get_a_plan_or_a_4xx_naming_the_field(transports):
     statuses: list[int] = []
 
@@ -210,8 +253,10 @@ def test_valid_but_extreme_plans_get_a_plan_or_a_4xx_naming_the_field(transports
     def extreme(body: dict[str, Any]) -> None:
         statuses.append(check(transports.send("plan", json.dumps(body).encode())))
 
+    for body in AT_THE_ENDS:
+        extreme = example(body)(extreme)
     extreme()
-    assert statuses.count(200) >= 10, statuses  # the planner itself was reached, not only the validation
+    assert len(statuses) > len(AT_THE_ENDS) and statuses[: len(AT_THE_ENDS)] == [200] * len(AT_THE_ENDS), statuses
 
 
 def test_valid_but_extreme_evaluations_get_an_answer_or_a_4xx_naming_the_field(transports):
