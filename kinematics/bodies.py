@@ -55,8 +55,14 @@ def human_body(
     inward = shoulder_width / 2 if side == "right" else -shoulder_width / 2  # from this shoulder to the midline
     hip = H * HIP_HEIGHT_RATIO - shoulder_height  # heights in the torso frame, whose z = 0 is shoulder height
     chin = H * CHIN_HEIGHT_RATIO - shoulder_height
+    # The chest: two upright capsules side by side, as deep as the chest, spanning its width between the arms.
     chest_width = shoulder_width - 2 * UPPER_ARM_RADIUS_RATIO * H
-    chest = Shape("box", (CHEST_DEPTH_RATIO * H, chest_width, -hip + 0.02 * H), (0.0, 0.0, (hip + 0.02 * H) / 2))
+    half_depth = CHEST_DEPTH_RATIO * H / 2
+    chest = [
+        part
+        for y in (chest_width / 2 - half_depth, half_depth - chest_width / 2)
+        for part in capsule((0.0, y, hip + half_depth), (0.0, y, 0.02 * H - half_depth), half_depth)
+    ]
     neck = Shape("cylinder", (NECK_RADIUS_RATIO * H, chin + 0.02 * H), (0.0, 0.0, chin / 2))
     leg_radius = LEG_RADIUS_RATIO * H
     legs = [
@@ -72,7 +78,7 @@ def human_body(
         JointSpec("head_joint", "torso", "head", "fixed", xyz=(0.0, 0.0, HEAD_CENTRE_RATIO * H - shoulder_height)),
     ]
     geometry = {
-        "torso": LinkGeometry((chest, neck, *legs, *other_arm), MASS_FRACTIONS["torso"] * mass, "clothes", CLOTHES),
+        "torso": LinkGeometry((*chest, neck, *legs, *other_arm), MASS_FRACTIONS["torso"] * mass, "clothes", CLOTHES),
         "head": LinkGeometry((Shape("sphere", (HEAD_RADIUS_RATIO * H,)),), MASS_FRACTIONS["head"] * mass, "skin", SKIN),
         f"{prefix}upper_arm": LinkGeometry(
             capsule((0.0, 0.0, 0.0), (0.0, 0.0, -upper_arm), UPPER_ARM_RADIUS_RATIO * H),

@@ -140,6 +140,7 @@ class HumanArm(SerialArm):
         body, geometry = human_body(
             side, self.stature, self.upper_arm, self.forearm, self.hand, self.shoulder_height, self.shoulder_width
         )
+        self.body_joints, self.bodies = body, geometry  # the torso's and head's fixed joints; every link's solids
         urdf = emit_urdf(f"human_{side}_arm", links[0], specs + body, geometry)
         super().__init__(urdf, f"{prefix}palm", links[0])
         self.geometry = SRSGeometry(self.upper_arm, self.forearm, SIGNS[side], self.joint_limits)

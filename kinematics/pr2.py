@@ -49,7 +49,8 @@ class PR2Arm(SerialArm):
         specs.append(
             JointSpec("r_gripper_tool_joint", parent, "r_gripper_tool_frame", "fixed", xyz=(TOOL_OFFSET, 0.0, 0.0))
         )
-        urdf = emit_urdf("pr2_right_arm", "base_link", specs, pr2_body())
+        self.bodies = pr2_body()  # every link's solids
+        urdf = emit_urdf("pr2_right_arm", "base_link", specs, self.bodies)
         super().__init__(urdf, "r_gripper_tool_frame", "base_link")
         # The pan axis and the farthest the tool gets from it (every link offset after the pan, stretched out).
         pan_xyz = [a + b for a, b in zip((x, y, z + torso), SHOULDER_XYZ, strict=True)]

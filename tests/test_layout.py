@@ -11,11 +11,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("kinematics", "service", "clients")
+PACKAGES = ("capsules", "kinematics", "service", "clients")
 
 # Which project packages each layer may import (besides itself). The CLI is the composition root.
 ALLOWED = {
-    "kinematics": set(),
+    "capsules": set(),  # the capsule geometry the planner and the robot side share: a leaf
+    "kinematics": {"capsules"},
     "service.errors": set(),
     "service.wire": set(),
     "service.core": {"kinematics", "service.errors"},
@@ -44,11 +45,12 @@ ALLOWED = {
         "service.studies",
         "service.viewer",
     },
-    "clients": {"service.wire"},
+    "clients": {"capsules", "service.wire"},
 }
 # Third-party libraries a layer must not import.
 WEB = {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "prometheus_client", "anyio"}
 FORBIDDEN = {
+    "capsules": WEB | {"torch", "numpy", "pydantic", "yaml", "scipy", "matplotlib", "pytorch_kinematics"},
     "kinematics": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
     "service.errors": WEB | {"torch", "pydantic"},
     "service.core": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},

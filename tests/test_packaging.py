@@ -16,7 +16,7 @@ PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 GROUPS = {"base": PROJECT["dependencies"], **PROJECT["optional-dependencies"]}
 # The layers each install serves, and the groups it has.
 INSTALLS = {
-    "base": ({"clients", "service.wire"}, ("base",)),
+    "base": ({"capsules", "clients", "service.wire"}, ("base",)),
     "server": (
         {
             "kinematics",
@@ -54,7 +54,7 @@ def distributions(layers: set[str]) -> set[str]:
         if n != "service" and layer(n) in layers
         for t in imports(n, path)
     }
-    third = top - set(sys.stdlib_module_names) - {"kinematics", "service", "clients", "__future__"} - ROS
+    third = top - set(sys.stdlib_module_names) - {"capsules", "kinematics", "service", "clients", "__future__"} - ROS
     return {d.lower().replace("_", "-") for module in third for d in provided.get(module, [module])}
 
 

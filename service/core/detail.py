@@ -10,6 +10,7 @@ from functools import cached_property
 
 import torch
 
+from service.core.collision import ClosestPair, closest_pair, person_clear
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
 from service.core.metrics import DTYPE, CandidateMetrics, candidate_metrics, reduce_solutions
@@ -77,6 +78,7 @@ class Detail:
     histogram: Histogram
     most_probable: int
     riskiest: int
+    closest: ClosestPair | None  # the closest robot-person pair at the likeliest configuration, given the PR2's
 
     @property
     def world_T_tool(self) -> torch.Tensor:
@@ -95,12 +97,22 @@ def describe(
     world_T_object: torch.Tensor,
     object_T_tool: torch.Tensor,
     free: torch.Tensor,
+    robot_q: torch.Tensor | None = None,
 ) -> Detail:
-    """Every available configuration of one candidate (the human grasps `free` [K] leaves); PlanningError if
-    it leaves the person none at the handover."""
+    """Every available configuration of one candidate (the human grasps `free` [K] leaves and, with the PR2 at
+    robot_q [7] and `body_clearance` set, those clear of the PR2's arm); PlanningError if it leaves the person
+    none at the handover. With robot_q, `closest` is the closest robot-person pair at the likeliest one."""
     lam = problem.rationality
     hand = solve_person(problem, world_T_object[None], human.object_T_grasp)  # [1, K, N]
     valid = hand.valid[0] & free[:, None]
+    if robot_q is not None and problem.body_clearance is not None:
+        clear = person_clear(problem, hand.q.reshape(1, -1, 7), valid.reshape(1, -1), robot_q[None])
+        if valid.any() and not clear.any():
+            raise PlanningError(
+                f"the candidate leaves the person no configuration at the handover {problem.body_clearance} m clear "
+                "of the PR2's arm"
+            )
+        valid = clear.reshape(valid.shape)
     cost = hand.cost[0].to(DTYPE)
     stats = reduce_solutions(cost[None], valid[None], lam)
     ones = torch.ones(len(human), 1, dtype=torch.bool)
@@ -114,6 +126,7 @@ def describe(
     handover = Configurations(grasp_index=k, q=hand.q[0, k, n], cost=cost[k, n], probability=weight[k, n])
     total = handover.cost + (goals.costs.expected[k] if goals is not None else 0.0)
     available = valid.any(-1)
+    most_probable = int(handover.probability.argmax())
     return Detail(
         human=human,
         world_T_object=world_T_object,
@@ -125,8 +138,9 @@ def describe(
         grasps=_outlook(hand.q[0], cost, valid, weight, stats.Z[0], stats.E[0], goals),
         metrics=metrics,
         histogram=histogram(cost[valid], problem.thresholds),
-        most_probable=int(handover.probability.argmax()),
+        most_probable=most_probable,
         riskiest=riskiest(handover.probability, total),
+        closest=closest_pair(problem, robot_q, handover.q[most_probable]) if robot_q is not None else None,
     )
 
 

@@ -10,12 +10,13 @@ value of the computing process) is checked between chunks of every phase: goal I
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 
 from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
+from service.core.collision import masked_metrics, robot_clear
 from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
 from service.core.errors import PlanningError
@@ -75,21 +76,29 @@ def score_candidates(
     return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
 
 
-def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Whether the PR2 reaches tool poses [B, 4, 4], and a configuration [B, 7] for each that it does.
+def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Whether the PR2 reaches tool poses [B, 4, 4], a configuration [B, 7] for each that it does, and [B] which
+    it reaches only closer than `body_clearance` to the person's body.
 
     A distance filter first (the tool within the arm's stretched length of the pan axis), then the closed form
     over sampled upper-arm roll angles (`kinematics.pr2_ik`; each pose's answer is its own, whatever its batch),
-    keeping the solution farthest from the joint limits.
+    keeping, of the solutions clear of the person's body (`service.core.collision`; all of them when
+    `body_clearance` is None), the one farthest from the joint limits.
     """
     arm = problem.robot.arm
     base_T_tool = invert(problem.robot.world_T_base) @ world_T_tool
     near = (base_T_tool[:, :3, 3] - arm.pan_position).norm(dim=-1) <= arm.reach
     ok = torch.zeros(world_T_tool.shape[0], dtype=torch.bool)
+    blocked = torch.zeros_like(ok)
     q = torch.zeros(world_T_tool.shape[0], arm.dof, dtype=torch.float64)
     if near.any():
-        ok[near], q[near] = farthest_from_limits(arm, solve_pr2(arm, base_T_tool[near]))
-    return ok, q
+        solution = solve_pr2(arm, base_T_tool[near])
+        if problem.body_clearance is not None:
+            reached = solution.valid.any(-1)
+            solution = replace(solution, valid=robot_clear(problem, solution.q, solution.valid))
+            blocked[near] = reached & ~solution.valid.any(-1)
+        ok[near], q[near] = farthest_from_limits(arm, solution)
+    return ok, q, blocked
 
 
 @dataclass
@@ -147,36 +156,79 @@ class Selection:
 
 
 def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: float | None = None) -> Selection:
-    """Rank the scored candidates by `metric`; the best `top_k` that the PR2 reaches, in full detail."""
+    """Rank the scored candidates by `metric`; the best `top_k` that the PR2 reaches, in full detail.
+
+    With `body_clearance` set, the candidates are taken down the ranking in batches: the PR2's configuration must
+    be clear of the person's body (`reach`), and each reached candidate is re-scored without the person's
+    configurations that come closer than the clearance to the PR2 at that configuration (`masked_metrics`; a
+    candidate left with none drops out). The re-scored candidates are ranked among themselves, and the search
+    stops once `top_k` of them rank at least as well as the next candidate's unmasked score. For feasibility this
+    is exact (removing configurations only lowers it, so the unmasked score bounds the masked one: no candidate
+    further down can overtake). For the cost metrics it is not: removing configurations may lower a candidate's
+    expected or average cost as well as raise it, so a candidate further down could rank better once masked; the
+    plans returned are then the best among the candidates checked, which include every candidate ranked above
+    them before masking.
+    """
     grasps, poses = scored.grasps, scored.poses
     timings = dict(scored.timings)
     mark = time.perf_counter()
     R = len(grasps.robot)
+    score = getattr(scored.metrics, metric).flatten() * (-1.0 if metric == "feasibility" else 1.0)
     chosen: list[torch.Tensor] = []
     chosen_q: list[torch.Tensor] = []
-    found = checked = 0
-    for batch in ranking(scored.metrics, metric).split(REACH_BATCH):
+    chosen_score: list[torch.Tensor] = []
+    found = checked = blocked = 0
+    batches = ranking(scored.metrics, metric).split(REACH_BATCH)
+    for n, batch in enumerate(batches):
         _check(deadline, "checking the PR2's reach")
-        ok, q = reach(problem, poses[batch // R] @ grasps.robot.object_T_grasp[batch % R])
-        hits = ok.nonzero().squeeze(-1)[: top_k - found]
-        chosen.append(batch[hits])
-        chosen_q.append(q[hits])
-        found += hits.shape[0]
-        if found == top_k:
-            checked += int(hits[-1]) + 1
-            break
+        p, r = batch // R, batch % R
+        ok, q, hit_body = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
+        blocked += int(hit_body.sum())
+        hits = ok.nonzero().squeeze(-1)
+        if problem.body_clearance is None:
+            hits = hits[: top_k - found]
+            chosen.append(batch[hits])
+            chosen_q.append(q[hits])
+            found += hits.shape[0]
+            if found == top_k:
+                checked += int(hits[-1]) + 1
+                break
+            checked += batch.shape[0]
+            continue
         checked += batch.shape[0]
+        if hits.numel():
+            masked = masked_metrics(
+                problem,
+                grasps.human.object_T_grasp,
+                grasps.free[:, r[hits]].T,
+                scored.goals.costs if scored.goals is not None else None,
+                poses[p[hits]],
+                q[hits],
+            )
+            keep = masked.available[:, 0]
+            value = getattr(masked, metric)[:, 0] * (-1.0 if metric == "feasibility" else 1.0)
+            chosen.append(batch[hits][keep])
+            chosen_q.append(q[hits][keep])
+            chosen_score.append(value[keep])
+            found += int(keep.sum())
+        if found >= top_k:
+            kth = torch.cat(chosen_score).sort().values[top_k - 1]
+            if n + 1 == len(batches) or kth <= score[batches[n + 1][0]]:
+                break
     timings["reach"] = time.perf_counter() - mark
 
     mark = time.perf_counter()
     ranked = []
-    indices = torch.cat(chosen).tolist() if chosen else []
+    indices = torch.cat(chosen) if chosen else torch.zeros(0, dtype=torch.long)
     configurations = torch.cat(chosen_q) if chosen_q else torch.zeros(0, 7, dtype=torch.float64)
-    for index, robot_q in zip(indices, configurations, strict=True):
+    if chosen_score:  # the re-scored candidates in their own order (ties in the unmasked ranking's)
+        order = torch.cat(chosen_score).sort(stable=True).indices[:top_k]
+        indices, configurations = indices[order], configurations[order]
+    for index, robot_q in zip(indices.tolist(), configurations, strict=True):
         _check(deadline, "describing the plans")
         p, r = divmod(index, R)
         tool = grasps.robot.object_T_grasp[r]
-        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r])
+        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r], robot_q)
         ranked.append(Ranked(p, r, robot_q, detail))
     timings["detail"] = time.perf_counter() - mark
     timings["total"] = sum(timings.values())
@@ -184,11 +236,20 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     available = int(scored.metrics.available.sum())
     reason = None
     if not ranked:
-        reason = (
-            "no candidate leaves the person a configuration at the handover"
-            if available == 0
-            else f"the PR2 reaches none of the {available} candidates that leave the person a configuration"
-        )
+        if available == 0:
+            reason = "no candidate leaves the person a configuration at the handover"
+        else:
+            reason = f"the PR2 reaches none of the {available} candidates that leave the person a configuration"
+            if blocked:
+                reason += (
+                    f" ({blocked} of them only closer than the body clearance of {problem.body_clearance} m to the "
+                    "person's body)"
+                )
+            elif problem.body_clearance is not None and checked:
+                reason = (
+                    f"of the {available} candidates that leave the person a configuration, none that the PR2 "
+                    f"reaches leaves one clear of the PR2's arm by the body clearance of {problem.body_clearance} m"
+                )
     return Selection(metric, ranked, available, checked, reason, timings)
 
 
@@ -216,15 +277,22 @@ class Evaluation:
 def evaluate(
     problem: Problem, world_T_object: torch.Tensor, object_T_tool: torch.Tensor, deadline: float | None = None
 ) -> Evaluation:
-    """One candidate in full detail (any object and tool pose, not only grid ones); `deadline` as in `plan`."""
+    """One candidate in full detail (any object and tool pose, not only grid ones); `deadline` as in `plan`. Where
+    the PR2 reaches it, the person's configurations closer than `body_clearance` to the PR2 have left Q."""
     grasps = discretise_grasps(problem)
     free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], problem.person.arm.hand, problem.clearance)
     goals = solve_goals(problem, grasps.human, deadline)
+    _check(deadline, "checking the PR2's reach")
+    ok, q, blocked = reach(problem, (world_T_object @ object_T_tool)[None])
+    robot_q = q[0] if ok[0] else None
     _check(deadline, "describing the candidate")
     try:
-        detail = describe(problem, grasps.human, goals, world_T_object, object_T_tool, free[:, 0])
+        detail = describe(problem, grasps.human, goals, world_T_object, object_T_tool, free[:, 0], robot_q)
     except PlanningError as error:
-        return Evaluation(None, None, str(error))
-    _check(deadline, "checking the PR2's reach")
-    ok, q = reach(problem, (world_T_object @ object_T_tool)[None])
-    return Evaluation(detail, q[0] if ok[0] else None, None if ok[0] else "the PR2 cannot reach this tool pose")
+        return Evaluation(None, robot_q, str(error))
+    if ok[0]:
+        return Evaluation(detail, robot_q, None)
+    if blocked[0]:
+        reason = f"the PR2 reaches this tool pose only closer than {problem.body_clearance} m to the person's body"
+        return Evaluation(detail, None, reason)
+    return Evaluation(detail, None, "the PR2 cannot reach this tool pose")

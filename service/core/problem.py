@@ -75,12 +75,15 @@ class Problem:
     swivel_samples: int
     clearance: float
     thresholds: Thresholds
+    body_clearance: float | None  # metres between the PR2 and the person (`service.core.collision`); None: unchecked
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rationality) and self.rationality >= 0):
             raise PlanningError(f"rationality: expected a finite lambda >= 0, got {self.rationality}")
         if not (math.isfinite(self.regrasp_penalty) and self.regrasp_penalty >= 0):
             raise PlanningError(f"regrasp_penalty: expected a finite cost >= 0, got {self.regrasp_penalty}")
+        if self.body_clearance is not None and not (math.isfinite(self.body_clearance) and self.body_clearance >= 0):
+            raise PlanningError(f"body_clearance: expected finite metres >= 0 or None, got {self.body_clearance}")
         if self.goals.ndim != 3 or self.goals.shape[1:] != (4, 4) or len(self.goal_names) != self.goals.shape[0]:
             raise PlanningError("goals: expected [G, 4, 4] world_T_object poses with one name each")
 

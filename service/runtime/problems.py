@@ -100,4 +100,5 @@ def build_problem(spec: ProblemSpec) -> Problem:
         swivel_samples=spec.swivel_samples,
         clearance=spec.clearance,
         thresholds=Thresholds(great=spec.thresholds.great, bad=spec.thresholds.bad),
+        body_clearance=spec.body_clearance,
     )

@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import torch
 
+from service.core.collision import person_in_world
 from service.core.detail import Configurations, Detail
 from service.core.planner import Evaluation, Search, Selection
 from service.core.problem import Problem
 from service.runtime.poses import matrix_to_pose
 from service.wire import (
+    Capsule,
     Configuration,
     CostHistogram,
     CostThresholds,
     EvaluateResponse,
     GraspChoice,
+    LinkPair,
     Plan,
+    PlannedPosition,
     PlanResponse,
     Scores,
 )
@@ -121,7 +125,32 @@ def plan(
             bad=histogram.bad,
             thresholds=CostThresholds(great=histogram.thresholds.great, bad=histogram.thresholds.bad),
         ),
+        closest=(
+            LinkPair(
+                robot_link=detail.closest.robot_link,
+                person_link=detail.closest.person_link,
+                distance=detail.closest.distance,
+            )
+            if detail.closest is not None
+            else None
+        ),
+        body_clearance=problem.body_clearance,
+        person_capsules=capsules(problem, detail),
     )
+
+
+def capsules(problem: Problem, detail: Detail) -> list[Capsule]:
+    """The person's capsules in `world`, the arm in the likeliest configuration."""
+    return [
+        Capsule(
+            link=c.link,
+            start=PlannedPosition(**dict(zip("xyz", c.start.tolist(), strict=True))),
+            end=PlannedPosition(**dict(zip("xyz", c.end.tolist(), strict=True))),
+            radius=c.radius,
+            unchecked_with=list(c.unchecked_with),
+        )
+        for c in person_in_world(problem.person, detail.handover.q[detail.most_probable])
+    ]
 
 
 def plan_response(problem: Problem, scored: Search, selection: Selection) -> PlanResponse:

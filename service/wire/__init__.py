@@ -23,6 +23,7 @@ from service.wire.requests import (
     WeightedDistanceCost,
 )
 from service.wire.responses import (
+    Capsule,
     Configuration,
     CostHistogram,
     ErrorBody,
@@ -30,6 +31,7 @@ from service.wire.responses import (
     EvaluateResponse,
     GraspChoice,
     HealthStatus,
+    LinkPair,
     Plan,
     PlanResponse,
     Scores,
@@ -37,6 +39,7 @@ from service.wire.responses import (
 
 __all__ = [
     "Box",
+    "Capsule",
     "Configuration",
     "CostHistogram",
     "CostSpec",
@@ -50,6 +53,7 @@ __all__ = [
     "Goal",
     "GraspChoice",
     "HealthStatus",
+    "LinkPair",
     "Metric",
     "ObjectSpec",
     "ObjectSummary",

@@ -4,7 +4,7 @@ the service is declared here, once; the core, the CLI and the studies take their
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Optional
 
 from pydantic import ConfigDict, Field, model_validator
 
@@ -130,6 +130,16 @@ class ProblemSpec(Strict):
         float,
         Field(ge=0, le=0.5, allow_inf_nan=False, description="Least gap between the hand and the gripper, metres."),
     ] = 0.01
+    body_clearance: Annotated[
+        Optional[float],
+        Field(
+            ge=0,
+            le=0.5,
+            allow_inf_nan=False,
+            description="Least gap between the PR2 and the person's body and arm (capsule models), metres; null "
+            "checks neither.",
+        ),
+    ] = 0.03
     thresholds: Annotated[CostThresholds, Field(description="The great / OK / bad cost regions.")] = CostThresholds()
     seed: Annotated[
         int,

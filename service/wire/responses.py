@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, List, Literal, Optional
 
 from pydantic import Field
 
-from service.wire.geometry import PlannedPose, Strict
+from service.wire.geometry import PlannedPose, PlannedPosition, Strict
 from service.wire.requests import CostThresholds
 
 
@@ -62,6 +62,26 @@ class Scores(Strict):
     expected_cost: Annotated[float, Field(description="The expected total cost under the choice model.")]
 
 
+class LinkPair(Strict):
+    """The closest link of the PR2 and link of the person, and the gap between their capsules."""
+
+    robot_link: Annotated[str, Field(description="The PR2's link.")]
+    person_link: Annotated[str, Field(description="The person's link.")]
+    distance: Annotated[float, Field(description="The gap between their capsules, metres (negative: overlap).")]
+
+
+class Capsule(Strict):
+    """A capsule of the person's body model in `world`: the segment from `start` to `end`, and a radius."""
+
+    link: Annotated[str, Field(description="The person's link it belongs to.")]
+    start: Annotated[PlannedPosition, Field(description="One end of the segment, metres, in world.")]
+    end: Annotated[PlannedPosition, Field(description="The other end of the segment, metres, in world.")]
+    radius: Annotated[float, Field(description="The capsule's radius, metres.")]
+    unchecked_with: Annotated[
+        List[str], Field(description="The PR2 links not checked against it (the grasp conflicts decide them).")
+    ] = Field(default_factory=list)
+
+
 class Plan(Strict):
     """One candidate in detail: the robot's grasp and pose, a PR2 configuration, and the person's prospects."""
 
@@ -81,6 +101,17 @@ class Plan(Strict):
     most_probable: Annotated[Configuration, Field(description="The likeliest configuration at the handover.")]
     riskiest: Annotated[Configuration, Field(description="The configuration adding most to the expected cost.")]
     histogram: Annotated[CostHistogram, Field(description="Costs of the available configurations.")]
+    closest: Annotated[
+        Optional[LinkPair],
+        Field(description="The closest PR2-person pair at robot_q and the likeliest configuration; null if none."),
+    ] = None
+    body_clearance: Annotated[
+        Optional[float], Field(description="The request's body clearance, metres; null if unchecked.")
+    ] = None
+    person_capsules: Annotated[
+        List[Capsule],
+        Field(description="The person's body, and the arm in the likeliest configuration, as capsules in world."),
+    ] = Field(default_factory=list)
 
 
 class PlanResponse(Strict):

@@ -43,11 +43,11 @@ def minimum_python(*paths: Path) -> str:
 
 
 def test_the_clients_code_is_python_3_8_source():
-    assert minimum_python(ROOT / "clients") == "3.8"
+    assert minimum_python(ROOT / "clients", ROOT / "capsules") == "3.8"
 
 
 def test_requires_python_is_the_minimum_of_everything_the_distribution_ships():
-    shipped = minimum_python(ROOT / "clients", ROOT / "service" / "wire")
+    shipped = minimum_python(ROOT / "clients", ROOT / "capsules", ROOT / "service" / "wire")
     assert CLIENTS["requires-python"] == f">={shipped}"
 
 
@@ -71,9 +71,10 @@ def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     top = tmp_path_factory.mktemp("distribution")
     source = top / "source"
     shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
-    shutil.copytree(
-        ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
-    )
+    for package in (("service", "wire"), ("capsules",)):
+        shutil.copytree(
+            ROOT.joinpath(*package), source.joinpath(*package), ignore=shutil.ignore_patterns("__pycache__")
+        )
     env = top / "venv"
     subprocess.run([str(newest_python()), "-m", "venv", str(env)], check=True, timeout=120)
     pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]

@@ -30,7 +30,7 @@ def test_no_reachable_candidate_beats_the_returned_best_under_any_metric(name, g
     world_T_tool = (scored.poses[:, None] @ scored.grasps.robot.object_T_grasp[None]).reshape(-1, 4, 4)
     arm = problem.robot.arm
     numeric = arm.inverse(invert(problem.robot.world_T_base) @ world_T_tool, seed=0, retries=24, early_stop=False)
-    closed, _ = reach(problem, world_T_tool)
+    closed, _, _ = reach(problem, world_T_tool)
     reachable = numeric.valid.any(-1) | closed
     assert reachable.any()
     for metric in METRICS:

@@ -1,0 +1,100 @@
+"""Capsule models of the person and the PR2, from the solids of their URDF bodies (`kinematics.bodies`): each
+solid's bounding capsule (`capsules.shapes`), fixed in its link, placed by the links' frames, with batched
+capsule-capsule gaps (`capsules.distance`, the robot side's code too).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import torch
+
+from capsules import distance
+from capsules.shapes import bounding_capsule, without_contained
+from kinematics.chain import SerialArm
+from kinematics.human import HumanArm
+from kinematics.urdf import LinkGeometry, rpy_matrix
+
+
+@dataclass(frozen=True)
+class CapsuleSet:
+    """Capsules fixed in links: `links` [C] the link of each, `start` and `end` [C, 3] its segment in that link,
+    `radius` [C] (metres, float64)."""
+
+    links: tuple[str, ...]
+    start: torch.Tensor
+    end: torch.Tensor
+    radius: torch.Tensor
+
+    def __len__(self) -> int:
+        return len(self.links)
+
+    def of(self, links: Iterable[str]) -> CapsuleSet:
+        """The capsules of `links` only, in this set's order."""
+        wanted = set(links)
+        keep = [i for i, link in enumerate(self.links) if link in wanted]
+        index = torch.tensor(keep, dtype=torch.long)
+        return CapsuleSet(tuple(self.links[i] for i in keep), self.start[index], self.end[index], self.radius[index])
+
+    def placed(self, frames: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Segments [..., C, 3] in the frames' reference: `frames[link]` [..., 4, 4] is each link's pose."""
+        poses = torch.stack([frames[link] for link in self.links], -3)  # [..., C, 4, 4]
+        rotation, origin = poses[..., :3, :3], poses[..., :3, 3]
+        start, end = (
+            (rotation @ points.to(poses.dtype)[..., None]).squeeze(-1) + origin for points in (self.start, self.end)
+        )
+        return start, end
+
+
+def link_capsules(bodies: Mapping[str, LinkGeometry]) -> CapsuleSet:
+    """The bounding capsules of every link's solids, those inside another of the same link left out."""
+    links, starts, ends, radii = [], [], [], []
+    for link, geometry in bodies.items():
+        solids = [
+            bounding_capsule(shape.kind, shape.size, rpy_matrix(shape.rpy).tolist(), shape.xyz)
+            for shape in geometry.shapes
+        ]
+        for start, end, radius in without_contained(solids):
+            links.append(link)
+            starts.append(start)
+            ends.append(end)
+            radii.append(radius)
+    return CapsuleSet(
+        tuple(links),
+        torch.tensor(starts, dtype=torch.float64),
+        torch.tensor(ends, dtype=torch.float64),
+        torch.tensor(radii, dtype=torch.float64),
+    )
+
+
+def gaps(
+    first: CapsuleSet,
+    first_segments: tuple[torch.Tensor, torch.Tensor],
+    second: CapsuleSet,
+    second_segments: tuple[torch.Tensor, torch.Tensor],
+) -> torch.Tensor:
+    """Gaps [..., A, B] (metres, negative where they overlap) between placed capsules of two sets (segments
+    [..., A, 3] and [..., B, 3], broadcast over the leading dimensions)."""
+    (start1, end1), (start2, end2) = first_segments, second_segments
+    dtype = start1.dtype
+    return distance.pairwise(start1, end1, first.radius.to(dtype), start2, end2, second.radius.to(dtype), torch)
+
+
+def link_frames(arm: SerialArm, q: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Every link's pose [..., 4, 4] in the arm's root for configurations q [..., dof] (forward kinematics)."""
+    flat = q.reshape(-1, arm.dof)
+    frames = arm.chain(q.dtype).forward_kinematics(flat, end_only=False)
+    return {name: frame.get_matrix().reshape(*q.shape[:-1], 4, 4) for name, frame in frames.items()}
+
+
+def body_frames(arm: HumanArm) -> dict[str, torch.Tensor]:
+    """The poses [4, 4] of the person's links off the arm's chain (torso, head), in the shoulder frame."""
+    frames = {arm.root: torch.eye(4, dtype=torch.float64)}
+    for joint in arm.body_joints:  # each joint's parent comes before it
+        parent_T_child = torch.eye(4, dtype=torch.float64)
+        parent_T_child[:3, :3] = torch.from_numpy(rpy_matrix(joint.rpy))
+        parent_T_child[:3, 3] = torch.tensor(joint.xyz, dtype=torch.float64)
+        frames[joint.child] = frames[joint.parent] @ parent_T_child
+    del frames[arm.root]
+    return frames

@@ -1,0 +1,172 @@
+"""Body and arm collision between the person and the PR2, on the capsule models of `kinematics.capsules`.
+
+- The person's body (torso with the legs, the neck and the other arm hanging at rest; the head) is fixed by the
+  scene; the planned arm's links (upper arm, forearm, hand) follow each configuration of the person.
+- The PR2's links (base, torso, the right arm's links, the gripper) follow its configuration.
+- A PR2 configuration is clear when every robot capsule is at least `body_clearance` from every capsule of the
+  person's body; a configuration of the person is clear of the PR2 at a robot configuration when every capsule
+  of the arm is at least `body_clearance` from every robot capsule, except the hand against the gripper and the
+  wrist roll link: those two hold the same object, and the grasp conflicts (`service.core.conflicts`, at the
+  request's `clearance`) decide them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import torch
+
+from kinematics.capsules import CapsuleSet, body_frames, gaps, link_capsules, link_frames
+from service.core.metrics import CandidateMetrics, GoalCosts, candidate_metrics, reduce_solutions
+from service.core.problem import Problem, solve_person
+from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
+
+# The robot links that the hand meets by holding the object: the grasp conflicts' gripper spheres cover them.
+HAND_GRIPPER_LINKS = ("r_wrist_roll_link", "r_gripper_tool_frame")
+BODY_LINKS = ("torso", "head")
+
+
+@lru_cache(maxsize=32)
+def person_capsules(stature: float, side: str) -> tuple[CapsuleSet, CapsuleSet]:
+    """The person's body (torso, head) and the planned arm's links (upper arm, forearm, hand)."""
+    arm = human_arm(stature, side)
+    every = link_capsules(arm.bodies)
+    return every.of(BODY_LINKS), every.of(f"{side}_{link}" for link in ("upper_arm", "forearm", "hand"))
+
+
+@lru_cache(maxsize=32)
+def robot_capsules(torso: float) -> CapsuleSet:
+    return link_capsules(pr2_arm(torso).bodies)
+
+
+def person_body(person: Person) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
+    """The body's capsules and their segments [B, 3] in `world`."""
+    body, _ = person_capsules(person.stature, person.side)
+    world_T_shoulder = person.world_T_shoulder
+    frames = {link: world_T_shoulder @ pose for link, pose in body_frames(person.arm).items()}
+    return body, body.placed(frames)
+
+
+def person_arm(person: Person, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
+    """The arm's capsules and their segments [..., A, 3] in `world` for configurations q [..., 7]."""
+    _, arm_capsules = person_capsules(person.stature, person.side)
+    world_T_shoulder = person.world_T_shoulder.to(q.dtype)
+    frames = {link: world_T_shoulder @ pose for link, pose in link_frames(person.arm, q).items()}
+    return arm_capsules, arm_capsules.placed(frames)
+
+
+def robot_links(robot: RobotPlacement, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
+    """The PR2's capsules and their segments [..., C, 3] in `world` for configurations q [..., 7]."""
+    capsules = robot_capsules(robot.torso)
+    world_T_base = robot.world_T_base.to(q.dtype)
+    frames = {link: world_T_base @ pose for link, pose in link_frames(robot.arm, q).items()}
+    return capsules, capsules.placed(frames)
+
+
+def robot_clear(problem: Problem, q: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """[...]: the PR2 configurations q [..., 7] that are `valid` [...] and at least `body_clearance` from the
+    person's body (forward kinematics of the valid ones only)."""
+    assert problem.body_clearance is not None
+    clear = torch.zeros_like(valid)
+    index = valid.nonzero(as_tuple=True)
+    if index[0].numel():
+        body, (body_start, body_end) = person_body(problem.person)
+        robot, robot_segments = robot_links(problem.robot, q[index].to(torch.float64))
+        gap = gaps(robot, robot_segments, body, (body_start[None], body_end[None]))
+        clear[index] = gap.flatten(-2).amin(-1) >= problem.body_clearance
+    return clear
+
+
+def _checked_pairs(arm: CapsuleSet, robot: CapsuleSet) -> torch.Tensor:
+    """[A, C]: the (arm, robot) capsule pairs the arm check counts (not the hand against the gripper)."""
+    hand = torch.tensor([link.endswith("_hand") for link in arm.links])
+    gripper = torch.tensor([link in HAND_GRIPPER_LINKS for link in robot.links])
+    return ~(hand[:, None] & gripper[None, :])
+
+
+def person_clear(problem: Problem, person_q: torch.Tensor, valid: torch.Tensor, robot_q: torch.Tensor) -> torch.Tensor:
+    """[b, M]: the person's configurations person_q [b, M, 7] that are `valid` [b, M] and whose arm is at least
+    `body_clearance` from the PR2 at robot_q [b, 7] (its gripper excepted for the hand)."""
+    assert problem.body_clearance is not None
+    clear = torch.zeros_like(valid)
+    row, column = valid.nonzero(as_tuple=True)
+    if row.numel():
+        robot, (start, end) = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
+        arm, arm_segments = person_arm(problem.person, person_q[row, column].to(torch.float64))  # [n, A, 3]
+        gap = gaps(arm, arm_segments, robot, (start[row], end[row]))  # [n, A, C]
+        gap = torch.where(_checked_pairs(arm, robot), gap, torch.inf)
+        clear[row, column] = gap.flatten(-2).amin(-1) >= problem.body_clearance
+    return clear
+
+
+@dataclass(frozen=True)
+class ClosestPair:
+    """The closest robot link and person link and their gap (metres, negative where the capsules overlap)."""
+
+    robot_link: str
+    person_link: str
+    distance: float
+
+
+def closest_pair(problem: Problem, robot_q: torch.Tensor, person_q: torch.Tensor) -> ClosestPair:
+    """The closest pair between the PR2 at robot_q [7] and the person (body and arm at person_q [7]), the hand
+    against the gripper left out as in `person_clear`."""
+    robot, robot_segments = robot_links(problem.robot, robot_q.to(torch.float64))
+    body, body_segments = person_body(problem.person)
+    arm, arm_segments = person_arm(problem.person, person_q.to(torch.float64))
+    body_gap = gaps(body, body_segments, robot, robot_segments)
+    arm_gap = torch.where(_checked_pairs(arm, robot), gaps(arm, arm_segments, robot, robot_segments), torch.inf)
+    gap = torch.cat((body_gap, arm_gap))
+    person_links = body.links + arm.links
+    flat = int(gap.argmin())
+    i, j = divmod(flat, len(robot))
+    return ClosestPair(robot.links[j], person_links[i], float(gap[i, j]))
+
+
+def masked_metrics(
+    problem: Problem,
+    object_T_palm: torch.Tensor,
+    free: torch.Tensor,
+    goal_costs: GoalCosts | None,
+    world_T_object: torch.Tensor,
+    robot_q: torch.Tensor,
+) -> CandidateMetrics:
+    """Metrics [b, 1] of b candidates (handover poses world_T_object [b, 4, 4], the human grasps [K, 4, 4] that
+    each one's robot grasp leaves `free` [b, K], the PR2 at robot_q [b, 7]) over the person's configurations
+    that are clear of the PR2: the candidates' metrics once the ones through the robot's arm have left Q."""
+    solutions = solve_person(problem, world_T_object, object_T_palm)  # [b, K, N]
+    b, K, N = solutions.valid.shape
+    valid = solutions.valid & free[:, :, None]
+    clear = person_clear(problem, solutions.q.reshape(b, K * N, 7), valid.reshape(b, K * N), robot_q)
+    stats = reduce_solutions(solutions.cost, clear.reshape(b, K, N), problem.rationality)
+    return candidate_metrics(stats, torch.ones(K, 1, dtype=torch.bool), goal_costs)
+
+
+@dataclass(frozen=True)
+class PlacedCapsule:
+    """A capsule of the person in `world` (segment `start`-`end` [3], `radius`), with the PR2 links that the
+    arm check leaves to the grasp conflicts (`unchecked_with`)."""
+
+    link: str
+    start: torch.Tensor
+    end: torch.Tensor
+    radius: float
+    unchecked_with: tuple[str, ...]
+
+
+def person_in_world(person: Person, q: torch.Tensor) -> list[PlacedCapsule]:
+    """The person's body and the arm at q [7], as capsules in `world`."""
+    body, (body_start, body_end) = person_body(person)
+    arm, (arm_start, arm_end) = person_arm(person, q.to(torch.float64))
+    rows = zip(
+        body.links + arm.links,
+        torch.cat((body_start, arm_start)),
+        torch.cat((body_end, arm_end)),
+        torch.cat((body.radius, arm.radius)).tolist(),
+        strict=True,
+    )
+    return [
+        PlacedCapsule(link, start, end, radius, HAND_GRIPPER_LINKS if link.endswith("_hand") else ())
+        for link, start, end, radius in rows
+    ]
