@@ -1,9 +1,10 @@
-"""The capsule that bounds a URDF solid, from its kind, size and pose in its link (plain numbers, no arrays).
+"""Capsules that bound a URDF solid, from its kind, size and pose in its link (plain numbers, no arrays).
 
 - sphere: the capsule of zero length at its centre, same radius (exact);
 - cylinder: the segment along its axis over its whole length, same radius (the cylinder plus two caps);
-- box: the segment along its longest side over that side's length, the radius half the diagonal of the other
-  two sides (every corner within it; a flat box is fat as a capsule).
+- box: sliced across its middle side into slices about as wide as its shortest side, each bounded by the segment
+  along the longest side over that side's length with the radius half the diagonal of the slice's cross-section
+  (every corner within one; the capsules reach past the box's ends by that radius).
 
 A link's capsules drop the ones that lie inside another of the same link (the spheres at the ends of a URDF
 capsule, a cylinder with a sphere at each end, are inside the cylinder's capsule).
@@ -18,25 +19,34 @@ Point = Tuple[float, float, float]
 Capsule = Tuple[Point, Point, float]  # start, end (link coordinates), radius
 
 
-def bounding_capsule(
+def bounding_capsules(
     kind: str, size: Sequence[float], rotation: Sequence[Sequence[float]], centre: Sequence[float]
-) -> Capsule:
-    """The capsule bounding a `kind` solid ("sphere", "cylinder", "box") of URDF `size`, turned by `rotation`
-    (3 x 3 rows, link_R_shape) and centred at `centre` in its link; ValueError for another kind."""
+) -> List[Capsule]:
+    """Capsules bounding a `kind` solid ("sphere", "cylinder", "box") of URDF `size`, turned by `rotation`
+    (3 x 3 rows, link_R_solid) and centred at `centre` in its link; ValueError for another kind."""
     if kind == "sphere":
         (radius,) = size
-        axis, half = (0.0, 0.0, 1.0), 0.0
-    elif kind == "cylinder":
+        return [_capsule(centre, (0.0, 0.0, 1.0), 0.0, radius)]
+    if kind == "cylinder":
         radius, length = size
-        axis, half = _column(rotation, 2), length / 2
-    elif kind == "box":
-        longest = max(range(3), key=lambda i: size[i])
-        others = [size[i] / 2 for i in range(3) if i != longest]
-        axis, half, radius = _column(rotation, longest), size[longest] / 2, math.hypot(*others)
-    else:
+        return [_capsule(centre, _column(rotation, 2), length / 2, radius)]
+    if kind != "box":
         raise ValueError(f"no capsule bounds a {kind!r} solid (only sphere, cylinder and box)")
-    start = tuple(c - half * a for c, a in zip(centre, axis))
-    end = tuple(c + half * a for c, a in zip(centre, axis))
+    longest, middle, shortest = sorted(range(3), key=lambda i: -size[i])
+    slices = max(1, math.ceil(size[middle] / size[shortest] - 1e-9))
+    width = size[middle] / slices
+    radius = math.hypot(width / 2, size[shortest] / 2)
+    axis, across = _column(rotation, longest), _column(rotation, middle)
+    capsules = []
+    for i in range(slices):
+        offset = (i + 0.5) * width - size[middle] / 2
+        capsules.append(_capsule([c + offset * a for c, a in zip(centre, across)], axis, size[longest] / 2, radius))
+    return capsules
+
+
+def _capsule(centre: Sequence[float], axis: Point, half: float, radius: float) -> Capsule:
+    start = [c - half * a for c, a in zip(centre, axis)]
+    end = [c + half * a for c, a in zip(centre, axis)]
     return (start[0], start[1], start[2]), (end[0], end[1], end[2]), float(radius)
 
 

@@ -17,7 +17,12 @@ or ROS 2 bytes), or are printed and written to files, in a dry run.
   short way round.
 - The gripper opens (`Pr2GripperCommand`, 8 cm, no effort limit) `release_delay_s` after the arm arrives.
 
-There is no collision checking: the executor knows nothing of the scene. numpy and ruckig, no torch.
+- Clearance: the whole trajectory is checked against the person at the planned placement (`clients.clearance`:
+  the PR2's capsules from the URDF's collision solids, the person's from the plan), sampled every
+  `clearance_step_s`; a trajectory closer than the clearance (`clearance_m`, or the plan's `body_clearance`) is
+  refused, naming the first such time and its closest link pair. With neither clearance set it is not checked.
+
+numpy and ruckig, no torch.
 """
 
 from __future__ import annotations
@@ -29,12 +34,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import ruckig
 import zenoh
 
 from clients import ros
+from clients.clearance import Closest, closest_along, person_capsules, pose_matrix, robot_capsules, samples
 from clients.errors import ClientError
 from clients.messages import (
     Duration,
@@ -71,8 +78,9 @@ class ExecutionError(ClientError, ValueError):
 @dataclass(frozen=True)
 class Motion:
     """How the arm moves: the pre-handover back-off (m), the fraction of each joint's velocity limit, the
-    acceleration (rad/s^2) and jerk (rad/s^3) limits of every joint, the spacing of trajectory points (s) and the
-    gripper's wait (s)."""
+    acceleration (rad/s^2) and jerk (rad/s^3) limits of every joint, the spacing of trajectory points (s), the
+    gripper's wait (s), the least gap to the person (m; None: the plan's body clearance) and the time step (s) at
+    which the trajectory is checked against it."""
 
     approach_m: float = 0.1
     velocity_scale: float = 0.5
@@ -80,6 +88,8 @@ class Motion:
     jerk: float = 10.0
     point_spacing_s: float = 0.1
     release_delay_s: float = 1.0
+    clearance_m: Optional[float] = None
+    clearance_step_s: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -227,6 +237,32 @@ def trajectory(arm: Chain, waypoints: Sequence[np.ndarray], motion: Motion) -> J
     return JointTrajectory(joint_names=list(arm.joint_names), points=points)
 
 
+def trajectory_clearance(arm: Chain, plan: Plan, arm_trajectory: JointTrajectory, motion: Motion) -> Optional[Closest]:
+    """The closest robot-person pair along `arm_trajectory` (None where no clearance is set); ExecutionError if
+    it comes closer than the clearance, naming the first time it does and that pair, or if it cannot be checked."""
+    clearance = motion.clearance_m if motion.clearance_m is not None else plan.body_clearance
+    if clearance is None:
+        return None
+    if not plan.person_capsules or plan.robot_q is None:
+        raise ExecutionError("the plan carries no capsules of the person: the trajectory cannot be checked")
+    try:
+        robot = robot_capsules(arm)
+    except ValueError as error:
+        raise ExecutionError(f"{error}: the trajectory cannot be checked against the person") from error
+    goal = check_configuration(arm, plan.robot_joint_names, plan.robot_q, "the plan")
+    root_T_tool, _ = arm.forward(goal)
+    world_T_root = pose_matrix(plan.world_T_tool) @ np.linalg.inv(root_T_tool)
+    person, unchecked = person_capsules(plan.person_capsules)
+    times, q = samples(arm_trajectory, motion.clearance_step_s)
+    overall, first = closest_along(arm, robot, world_T_root, person, unchecked, times, q, clearance)
+    if first.distance < clearance:
+        raise ExecutionError(
+            f"the trajectory comes within {first.distance:.3f} m of the person (clearance {clearance:g} m) at "
+            f"{first.time_s:.2f} s: the PR2's {first.robot_link} and the person's {first.person_link}"
+        )
+    return overall
+
+
 def prepare(
     arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()
 ) -> list[Publication]:
@@ -242,6 +278,15 @@ def prepare(
     start = check_configuration(arm, arm.joint_names, now, "the current joint state")
     waypoints = [start, pre_handover(arm, goal, motion.approach_m), goal]
     arm_trajectory = trajectory(arm, waypoints, motion)
+    closest = trajectory_clearance(arm, plan, arm_trajectory, motion)
+    if closest is not None:
+        logger.info(
+            "closest to the person along the trajectory: %.3f m (%s and %s) at %.2f s",
+            closest.distance,
+            closest.robot_link,
+            closest.person_link,
+            closest.time_s,
+        )
     release_after = arm_trajectory.points[-1].time_from_start.to_seconds() + motion.release_delay_s
     pose = PoseStamped(header=Header(frame_id="world"), pose=plan.world_T_tool)
     return [

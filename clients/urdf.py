@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Dict, Tuple
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -87,6 +88,19 @@ class Joint:
 
 
 @dataclass(frozen=True, eq=False)
+class ChainLink:
+    """A link of the chain's path: `after` moving joints come before it (0 for the root and the fixed links below
+    it), `origin` [4, 4] is its pose in the child link of the last of them (the root for none), `solids` its
+    collision solids (kind, URDF size, link_R_solid [3, 3], centre [3]), or `unusable` why they cannot be read."""
+
+    name: str
+    after: int
+    origin: np.ndarray
+    solids: Tuple[Tuple[str, Tuple[float, ...], np.ndarray, np.ndarray], ...]
+    unusable: str = ""
+
+
+@dataclass(frozen=True, eq=False)
 class Chain:
     """The serial chain from link `root` to link `tip`: its moving `joints` in order and `tip_origin` [4, 4], the
     pose of `tip` in the last moving joint's child link. Arrays per joint: `lower`, `upper` (-inf, inf for a
@@ -96,6 +110,7 @@ class Chain:
     tip: str
     joints: tuple[Joint, ...]
     tip_origin: np.ndarray
+    links: Tuple[ChainLink, ...] = ()
     joint_names: tuple[str, ...] = field(init=False)
     continuous: np.ndarray = field(init=False)
     lower: np.ndarray = field(init=False)
@@ -118,6 +133,21 @@ class Chain:
     @property
     def dof(self) -> int:
         return len(self.joints)
+
+    def link_poses(self, q: np.ndarray) -> Dict[str, np.ndarray]:
+        """Configurations [T, dof] -> the pose [T, 4, 4] of every link of the path (`links`) in `root`."""
+        values = np.asarray(q, dtype=np.float64)
+        if values.ndim != 2 or values.shape[1] != self.dof:
+            raise ValueError(f"expected configurations of shape [T, {self.dof}], got shape {values.shape}")
+        frames = [np.broadcast_to(np.eye(4), (values.shape[0], 4, 4))]  # after 0, 1, ... moving joints
+        for i, joint in enumerate(self.joints):
+            x, y, z = joint.axis
+            k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+            angle = values[:, i, None, None]
+            turn = np.broadcast_to(np.eye(4), (values.shape[0], 4, 4)).copy()
+            turn[:, :3, :3] = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+            frames.append(frames[-1] @ joint.origin @ turn)
+        return {link.name: frames[link.after] @ link.origin for link in self.links}
 
     def forward(self, q: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint values [dof] -> the pose of `tip` in `root` [4, 4] and the geometric Jacobian [6, dof] of `tip`'s
@@ -237,6 +267,8 @@ def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
         path.append(above)
         link = _link(above, "parent", f"urdf: joint {above.get('name')!r}")
     joints: list[Joint] = []
+    elements = {link.get("name"): link for link in robot.findall("link")}
+    chain_links = [_chain_link(elements[root], 0, np.eye(4))]
     fixed = np.eye(4)  # the fixed joints since the last moving one
     for joint in reversed(path):
         where = f"urdf: joint {joint.get('name')!r}"
@@ -250,4 +282,27 @@ def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
         else:
             joints.append(_moving(joint, kind, origin, where))
             fixed = np.eye(4)
-    return Chain(root, tip, tuple(joints), fixed)
+        chain_links.append(_chain_link(elements[_link(joint, "child", where)], len(joints), fixed))
+    return Chain(root, tip, tuple(joints), fixed, tuple(chain_links))
+
+
+def _chain_link(link: ET.Element, after: int, origin: np.ndarray) -> ChainLink:
+    """A link of the path with its collision solids (boxes, cylinders, spheres; `unusable` says why not)."""
+    name = link.get("name", "")
+    solids = []
+    for collision in link.findall("collision"):
+        where = f"urdf: link {name!r}'s collision"
+        geometry = collision.find("geometry")
+        solid = None if geometry is None or len(geometry) == 0 else geometry[0]
+        if solid is None or solid.tag not in ("box", "cylinder", "sphere"):
+            kind = "nothing" if solid is None else f"a {solid.tag}"
+            return ChainLink(name, after, origin, (), f"{where} is {kind}, not a box, cylinder or sphere")
+        if solid.tag == "box":
+            size = tuple(_numbers(solid, "size", "", 3, where))
+        elif solid.tag == "cylinder":
+            size = (_numbers(solid, "radius", "", 1, where)[0], _numbers(solid, "length", "", 1, where)[0])
+        else:
+            size = tuple(_numbers(solid, "radius", "", 1, where))
+        pose = _origin(collision, where)
+        solids.append((solid.tag, size, pose[:3, :3], pose[:3, 3]))
+    return ChainLink(name, after, origin, tuple(solids))

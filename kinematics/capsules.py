@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import torch
 
 from capsules import distance
-from capsules.shapes import bounding_capsule, without_contained
+from capsules.shapes import bounding_capsules, without_contained
 from kinematics.chain import SerialArm
 from kinematics.human import HumanArm
 from kinematics.urdf import LinkGeometry, rpy_matrix
@@ -52,8 +52,9 @@ def link_capsules(bodies: Mapping[str, LinkGeometry]) -> CapsuleSet:
     links, starts, ends, radii = [], [], [], []
     for link, geometry in bodies.items():
         solids = [
-            bounding_capsule(shape.kind, shape.size, rpy_matrix(shape.rpy).tolist(), shape.xyz)
+            capsule
             for shape in geometry.shapes
+            for capsule in bounding_capsules(shape.kind, shape.size, rpy_matrix(shape.rpy).tolist(), shape.xyz)
         ]
         for start, end, radius in without_contained(solids):
             links.append(link)

@@ -1,0 +1,87 @@
+"""Capsule distances against coal, for numpy and torch alike; the capsules that bound URDF solids."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from capsules.distance import capsule_distance, pairwise
+from capsules.shapes import bounding_capsules, without_contained
+from kinematics.urdf import capsule, rpy_matrix
+from tests.reference_capsules import coal_distance
+
+
+def random_capsules(count: int, seed: int) -> list[np.ndarray]:
+    """Segments and radii with the degenerate cases among them: points, and parallel segments."""
+    generator = np.random.default_rng(seed)
+    p1, q1, p2, q2 = (generator.normal(size=(count, 3)) * 0.3 for _ in range(4))
+    q1[:50] = p1[:50]  # points against segments
+    q2[25:75] = p2[25:75]  # and points against points
+    q2[100:150] = p2[100:150] + 0.7 * (q1[100:150] - p1[100:150])  # parallel
+    r1, r2 = generator.uniform(0.005, 0.1, count), generator.uniform(0.005, 0.1, count)
+    return [p1, q1, r1, p2, q2, r2]
+
+
+@pytest.mark.parametrize("xp", [np, torch], ids=["numpy", "torch"])
+def test_capsule_distances_agree_with_coal_to_a_micrometre(xp):
+    arrays = random_capsules(600, 0)
+    values = arrays if xp is np else [torch.tensor(a) for a in arrays]
+    ours = np.asarray(capsule_distance(*values, xp))
+    reference = np.array([coal_distance(*(a[i] for a in arrays)) for i in range(600)])
+    apart = reference > 0  # coal reports overlapping capsules as 0 or a penetration depth of its own
+    assert apart.sum() > 300 and (~apart).sum() > 20
+    np.testing.assert_allclose(ours[apart], reference[apart], atol=1e-6)
+    assert (ours[~apart] <= 1e-9).all()
+
+
+def test_pairwise_gaps_are_every_pair_of_the_two_sets():
+    p1, q1, r1, p2, q2, r2 = random_capsules(12, 1)
+    gaps = pairwise(p1[:4], q1[:4], r1[:4], p2[:3], q2[:3], r2[:3], np)
+    assert gaps.shape == (4, 3)
+    for i in range(4):
+        for j in range(3):
+            assert gaps[i, j] == pytest.approx(float(capsule_distance(p1[i], q1[i], r1[i], p2[j], q2[j], r2[j], np)))
+
+
+def inside(points: np.ndarray, capsules: list) -> np.ndarray:
+    """[N]: the points within some capsule (point-segment distance <= radius)."""
+    start, end, radius = (np.array([c[i] for c in capsules]) for i in range(3))
+    return (capsule_distance(points[:, None], points[:, None], 0.0, start, end, radius, np) <= 1e-12).any(-1)
+
+
+@pytest.mark.parametrize(
+    ("kind", "size"),
+    [("box", (0.668, 0.668, 0.28)), ("box", (0.065, 0.012, 0.025)), ("cylinder", (0.12, 0.4)), ("sphere", (0.1,))],
+)
+def test_the_bounding_capsules_contain_the_solid(kind, size):
+    rpy, centre = (0.3, -0.7, 1.1), np.array([0.1, -0.2, 0.3])
+    rotation = rpy_matrix(rpy)
+    capsules = bounding_capsules(kind, size, rotation.tolist(), centre.tolist())
+    generator = np.random.default_rng(2)
+    if kind == "box":
+        corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * np.array(size) / 2
+        local = np.vstack([corners, generator.uniform(-0.5, 0.5, (2000, 3)) * np.array(size)])
+    elif kind == "cylinder":
+        radius, length = size
+        angle = generator.uniform(0, 2 * math.pi, 2000)
+        rim = np.stack([radius * np.cos(angle), radius * np.sin(angle), generator.uniform(-0.5, 0.5, 2000) * length])
+        local = rim.T
+    else:
+        direction = generator.normal(size=(2000, 3))
+        local = size[0] * direction / np.linalg.norm(direction, axis=1, keepdims=True)
+    points = local @ rotation.T + centre
+    assert inside(points, capsules).all()
+
+
+def test_a_urdf_capsule_is_one_capsule_and_an_unknown_solid_is_refused():
+    shapes = capsule((0.08, 0.0, 0.0), (0.37, 0.0, 0.0), 0.065)  # a cylinder and a sphere at each end
+    bounds = [c for s in shapes for c in bounding_capsules(s.kind, s.size, rpy_matrix(s.rpy).tolist(), s.xyz)]
+    (kept,) = without_contained(bounds)
+    np.testing.assert_allclose(kept[0], (0.08, 0.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(kept[1], (0.37, 0.0, 0.0), atol=1e-12)
+    assert kept[2] == 0.065
+    with pytest.raises(ValueError, match="mesh"):
+        bounding_capsules("mesh", (1.0,), np.eye(3).tolist(), (0.0, 0.0, 0.0))
