@@ -18,6 +18,7 @@ SMALL = {
     "human_resolution": {"metres": 0.05, "radians": 0.8},
     "robot_resolution": {"metres": 0.05, "radians": math.pi / 2},
     "region": {"counts": [1, 1, 1], "orientations": 8},
+    "body_clearance": None,  # the unmasked ranking (tests/core/test_collision.py checks the masked one)
 }
 
 
