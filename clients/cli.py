@@ -124,9 +124,10 @@ def plan(
         current_state,
         prepare,
         publish,
+        trajectory_clearance,
         write_payloads,
     )
-    from clients.messages import JointState
+    from clients.messages import JointState, JointTrajectory
     from clients.urdf import UrdfError
     from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError
     from service.wire.fields import plan_request
@@ -167,9 +168,19 @@ def plan(
                 problems.append(f"plan {candidate.rank}: {error}")
                 continue
             arrival = publications[-1].after_s - motion.release_delay_s
+            message = publications[0].message
+            closest = (
+                trajectory_clearance(arm, candidate, message, motion) if isinstance(message, JointTrajectory) else None
+            )
+            nearest = (
+                f" (closest to the person {closest.distance:.3f} m: {closest.robot_link} and {closest.person_link}"
+                f" at {closest.time_s:.1f} s)"
+                if closest is not None
+                else ""
+            )
             typer.echo(
                 f"plan {candidate.rank} ({candidate.robot_grasp}, expected cost {candidate.expected_total_cost:.3f}):"
-                f" {arrival:.1f} s to the handover, then the gripper opens",
+                f" {arrival:.1f} s to the handover{nearest}, then the gripper opens",
                 err=True,
             )
             if payloads is not None:
