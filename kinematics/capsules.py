@@ -99,3 +99,37 @@ def body_frames(arm: HumanArm) -> dict[str, torch.Tensor]:
         frames[joint.child] = frames[joint.parent] @ parent_T_child
     del frames[arm.root]
     return frames
+
+
+def least_gap(
+    first: CapsuleSet,
+    first_segments: tuple[torch.Tensor, torch.Tensor],
+    second: CapsuleSet,
+    second_segments: tuple[torch.Tensor, torch.Tensor],
+    below: float,
+    checked: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The least gap [...] over the `checked` [A, B] pairs (all by default) of two placed sets (as in `gaps`): exact
+    where it is below `below`, otherwise a lower bound of it that is not. Only the pairs whose bounding spheres
+    come closer than `below` get the exact distance: most pairs of a person and a robot are far apart."""
+    (start1, end1), (start2, end2) = first_segments, second_segments
+    dtype = start1.dtype
+    radius1, radius2 = first.radius.to(dtype), second.radius.to(dtype)
+    centre1, centre2 = (start1 + end1) / 2, (start2 + end2) / 2
+    reach1 = (end1 - start1).norm(dim=-1) / 2 + radius1  # [..., A]: every point of a capsule this near its centre
+    reach2 = (end2 - start2).norm(dim=-1) / 2 + radius2
+    shape = torch.broadcast_shapes(centre1.shape[:-2], centre2.shape[:-2])
+    bound = (
+        (centre1[..., :, None, :] - centre2[..., None, :, :]).norm(dim=-1) - reach1[..., :, None] - reach2[..., None, :]
+    )
+    bound = bound.expand(*shape, *bound.shape[-2:])
+    if checked is not None:
+        bound = torch.where(checked, bound, torch.inf)
+    near = (bound < below).nonzero(as_tuple=True)
+    if near[0].numel():
+        *lead, i, j = near
+        s1, e1 = (x.expand(*shape, *x.shape[-2:])[(*lead, i)] for x in (start1, end1))
+        s2, e2 = (x.expand(*shape, *x.shape[-2:])[(*lead, j)] for x in (start2, end2))
+        bound = bound.clone()
+        bound[near] = distance.capsule_distance(s1, e1, radius1[i], s2, e2, radius2[j], torch)
+    return bound.flatten(-2).amin(-1)

@@ -12,19 +12,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import torch
 
-from kinematics.capsules import CapsuleSet, body_frames, gaps, link_capsules, link_frames
-from service.core.metrics import CandidateMetrics, GoalCosts, candidate_metrics, reduce_solutions
-from service.core.problem import Problem, solve_person
+from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules, link_frames
+from service.core.metrics import CandidateMetrics, GoalCosts, GraspStats, candidate_metrics, reduce_solutions
+from service.core.problem import Problem, per_chunk, solve_person
 from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 
 # The robot links that the hand meets by holding the object: the grasp conflicts' gripper spheres cover them.
 HAND_GRIPPER_LINKS = ("r_wrist_roll_link", "r_gripper_tool_frame")
 BODY_LINKS = ("torso", "head")
+# The person's configurations checked at once: ~2 kB of work each (forward kinematics, every capsule pair's bound).
+CONFIGURATIONS_PER_CHUNK = 16384
 
 
 @lru_cache(maxsize=32)
@@ -73,8 +75,8 @@ def robot_clear(problem: Problem, q: torch.Tensor, valid: torch.Tensor) -> torch
     if index[0].numel():
         body, (body_start, body_end) = person_body(problem.person)
         robot, robot_segments = robot_links(problem.robot, q[index].to(torch.float64))
-        gap = gaps(robot, robot_segments, body, (body_start[None], body_end[None]))
-        clear[index] = gap.flatten(-2).amin(-1) >= problem.body_clearance
+        gap = least_gap(robot, robot_segments, body, (body_start[None], body_end[None]), problem.body_clearance)
+        clear[index] = gap >= problem.body_clearance
     return clear
 
 
@@ -93,10 +95,14 @@ def person_clear(problem: Problem, person_q: torch.Tensor, valid: torch.Tensor, 
     row, column = valid.nonzero(as_tuple=True)
     if row.numel():
         robot, (start, end) = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
-        arm, arm_segments = person_arm(problem.person, person_q[row, column].to(torch.float64))  # [n, A, 3]
-        gap = gaps(arm, arm_segments, robot, (start[row], end[row]))  # [n, A, C]
-        gap = torch.where(_checked_pairs(arm, robot), gap, torch.inf)
-        clear[row, column] = gap.flatten(-2).amin(-1) >= problem.body_clearance
+        checked: torch.Tensor | None = None
+        for rows, columns in zip(
+            row.split(CONFIGURATIONS_PER_CHUNK), column.split(CONFIGURATIONS_PER_CHUNK), strict=True
+        ):
+            arm, arm_segments = person_arm(problem.person, person_q[rows, columns].to(torch.float64))  # [n, A, 3]
+            checked = _checked_pairs(arm, robot) if checked is None else checked
+            gap = least_gap(arm, arm_segments, robot, (start[rows], end[rows]), problem.body_clearance, checked)
+            clear[rows, columns] = gap >= problem.body_clearance
     return clear
 
 
@@ -135,11 +141,16 @@ def masked_metrics(
     """Metrics [b, 1] of b candidates (handover poses world_T_object [b, 4, 4], the human grasps [K, 4, 4] that
     each one's robot grasp leaves `free` [b, K], the PR2 at robot_q [b, 7]) over the person's configurations
     that are clear of the PR2: the candidates' metrics once the ones through the robot's arm have left Q."""
-    solutions = solve_person(problem, world_T_object, object_T_palm)  # [b, K, N]
-    b, K, N = solutions.valid.shape
-    valid = solutions.valid & free[:, :, None]
-    clear = person_clear(problem, solutions.q.reshape(b, K * N, 7), valid.reshape(b, K * N), robot_q)
-    stats = reduce_solutions(solutions.cost, clear.reshape(b, K, N), problem.rationality)
+    K = object_T_palm.shape[0]
+    parts = []
+    for rows in torch.arange(world_T_object.shape[0]).split(per_chunk(K * problem.solutions_per_target)):
+        solutions = solve_person(problem, world_T_object[rows], object_T_palm)  # [b, K, N]
+        b, _, N = solutions.valid.shape
+        valid = (solutions.valid & free[rows, :, None]).reshape(b, K * N)
+        clear = person_clear(problem, solutions.q.reshape(b, K * N, 7), valid, robot_q[rows])
+        parts.append(reduce_solutions(solutions.cost, clear.reshape(b, K, N), problem.rationality))
+        del solutions
+    stats = GraspStats(*(torch.cat([getattr(part, f.name) for part in parts]) for f in fields(GraspStats)))
     return candidate_metrics(stats, torch.ones(K, 1, dtype=torch.bool), goal_costs)
 
 

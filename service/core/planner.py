@@ -178,6 +178,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     chosen_q: list[torch.Tensor] = []
     chosen_score: list[torch.Tensor] = []
     found = checked = blocked = 0
+    settled = False
     batches = ranking(scored.metrics, metric).split(REACH_BATCH)
     for n, batch in enumerate(batches):
         _check(deadline, "checking the PR2's reach")
@@ -195,26 +196,36 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
                 break
             checked += batch.shape[0]
             continue
-        checked += batch.shape[0]
-        if hits.numel():
+        following = batch.shape[0]
+        for group in (
+            hits.split(top_k) if hits.numel() else ()
+        ):  # re-scored a few at a time, best first, until the ranking settles
             masked = masked_metrics(
                 problem,
                 grasps.human.object_T_grasp,
-                grasps.free[:, r[hits]].T,
+                grasps.free[:, r[group]].T,
                 scored.goals.costs if scored.goals is not None else None,
-                poses[p[hits]],
-                q[hits],
+                poses[p[group]],
+                q[group],
             )
             keep = masked.available[:, 0]
             value = getattr(masked, metric)[:, 0] * (-1.0 if metric == "feasibility" else 1.0)
-            chosen.append(batch[hits][keep])
-            chosen_q.append(q[hits][keep])
+            chosen.append(batch[group][keep])
+            chosen_q.append(q[group][keep])
             chosen_score.append(value[keep])
             found += int(keep.sum())
-        if found >= top_k:
-            kth = torch.cat(chosen_score).sort().values[top_k - 1]
-            if n + 1 == len(batches) or kth <= score[batches[n + 1][0]]:
-                break
+            following = int(group[-1]) + 1  # the next candidate down the unmasked ranking
+            upcoming = batch[following] if following < batch.shape[0] else None
+            if upcoming is None and n + 1 < len(batches):
+                upcoming = batches[n + 1][0]
+            if found >= top_k:
+                kth = torch.cat(chosen_score).sort().values[top_k - 1]
+                if upcoming is None or kth <= score[upcoming]:
+                    settled = True
+                    break
+        checked += following if settled else batch.shape[0]
+        if settled:
+            break
     timings["reach"] = time.perf_counter() - mark
 
     mark = time.perf_counter()
