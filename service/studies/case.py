@@ -14,6 +14,7 @@ from service.runtime.planning import select_plans
 from service.runtime.poses import pose_to_matrix
 from service.runtime.problems import build_problem, object_spec, region
 from service.studies.drawing import (
+    draw_capsules,
     draw_histogram,
     draw_object,
     draw_person,
@@ -53,6 +54,7 @@ def _draw_candidate(
     draw_person(ax, problem.person, torch.tensor(q))
     draw_object(ax, shapes, pose_to_matrix(plan.world_T_object))
     draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
+    draw_capsules(ax, problem, torch.tensor(q), plan.robot_q)
 
 
 def _best_goal_configuration(scored: Search, grasp_index: int) -> tuple[list[float], int] | None:

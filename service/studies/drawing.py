@@ -12,7 +12,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d import Axes3D
 
+from service.core.collision import person_in_world, robot_links
 from service.core.conflicts import GRIPPER_SPHERES
+from service.core.problem import Problem
 from service.core.scene import Person, RobotPlacement
 from service.runtime.poses import pose_to_matrix
 from service.runtime.problems import build_problem, object_spec
@@ -74,6 +76,38 @@ def draw_robot(ax: Axes3D, robot: RobotPlacement, q: list[float] | None, world_T
     ax.scatter(*centres.T.tolist(), s=(spheres[:, 3] * 900).tolist(), color=ROBOT_COLOUR, alpha=0.6)
 
 
+def _capsule_outline(start: torch.Tensor, end: torch.Tensor, radius: float) -> list[torch.Tensor]:
+    """Polylines [n, 3] outlining a capsule: a ring at each end of its segment and four lines along its side."""
+    axis = end - start
+    length = float(axis.norm())
+    z = axis / length if length > 1e-9 else torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64)
+    helper = torch.tensor([1.0, 0.0, 0.0] if abs(float(z[0])) < 0.9 else [0.0, 1.0, 0.0], dtype=torch.float64)
+    x = torch.linalg.cross(helper, z)
+    x = x / x.norm()
+    y = torch.linalg.cross(z, x)
+    angle = torch.linspace(0, 2 * math.pi, 17, dtype=torch.float64)[:, None]
+    ring = radius * (angle.cos() * x + angle.sin() * y)
+    lines = [start + ring, end + ring]
+    if length > 1e-9:
+        lines += [torch.stack((start + ring[i], end + ring[i])) for i in range(0, 16, 4)]
+    else:  # a sphere: three great circles
+        lines.append(start + radius * (angle.cos() * x + angle.sin() * z))
+    return lines
+
+
+def draw_capsules(ax: Axes3D, problem: Problem, person_q: torch.Tensor, robot_q: list[float] | None) -> None:
+    """The collision capsules of the person (body and arm at person_q) and of the PR2 (at robot_q, if given)."""
+    for capsule in person_in_world(problem.person, person_q.double()):
+        for line in _capsule_outline(capsule.start, capsule.end, capsule.radius):
+            ax.plot(*line.T.tolist(), color=ARM_COLOUR, linewidth=0.4, alpha=0.35)
+    if robot_q is None:
+        return
+    robot, (start, end) = robot_links(problem.robot, torch.tensor(robot_q, dtype=torch.float64))
+    for i, radius in enumerate(robot.radius.tolist()):
+        for line in _capsule_outline(start[i], end[i], radius):
+            ax.plot(*line.T.tolist(), color=ROBOT_COLOUR, linewidth=0.4, alpha=0.35)
+
+
 def scene_axes(figure: Figure, position: tuple[int, int, int], title: str, person: Person) -> Axes3D:
     ax = cast(Axes3D, figure.add_subplot(*position, projection="3d"))
     ax.set_title(title, fontsize=9)
@@ -98,8 +132,9 @@ def scene_legend(figure: Figure) -> None:
         Line2D([], [], color="black", linewidth=1, label="person's torso and head"),
         Line2D([], [], color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=5, label="PR2 arm and gripper"),
         Line2D([], [], color=OBJECT_COLOUR, linewidth=1.2, label="object"),
+        Line2D([], [], color="grey", linewidth=0.6, alpha=0.5, label="collision capsules"),
     ]
-    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8, frameon=False)
+    figure.legend(handles=handles, loc="outside lower center", ncols=5, fontsize=8, frameon=False)
 
 
 def draw_histogram(ax: Axes, histogram: CostHistogram, title: str, top: float | None = None) -> None:
@@ -135,6 +170,7 @@ def plan_figure(request: PlanRequest, plan: Plan) -> Figure:
     draw_person(ax, problem.person, torch.tensor(plan.most_probable.q))
     draw_object(ax, object_spec(request).shapes, pose_to_matrix(plan.world_T_object))
     draw_robot(ax, problem.robot, plan.robot_q, pose_to_matrix(plan.world_T_tool))
+    draw_capsules(ax, problem, torch.tensor(plan.most_probable.q), plan.robot_q)
     draw_histogram(figure.add_subplot(1, 3, 2), plan.histogram, f"E[total] = {plan.expected_total_cost:.3f}")
     bars = figure.add_subplot(1, 3, 3)
     choices = plan.grasp_distribution[:8]
