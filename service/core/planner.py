@@ -197,9 +197,8 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
             checked += batch.shape[0]
             continue
         following = batch.shape[0]
-        for group in (
-            hits.split(top_k) if hits.numel() else ()
-        ):  # re-scored a few at a time, best first, until the ranking settles
+        groups = hits.split(top_k) if hits.numel() else []  # re-scored a few at a time, best first
+        for group in groups:
             masked = masked_metrics(
                 problem,
                 grasps.human.object_T_grasp,
