@@ -26,9 +26,9 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import List, Optional, Sequence, Union
 
 import numpy as np
 import ruckig
@@ -105,10 +105,10 @@ class Publication(Strict):
 
     key: str
     after_s: float
-    message: PoseStamped | JointTrajectory | Pr2GripperCommand
+    message: Union[PoseStamped, JointTrajectory, Pr2GripperCommand]
 
 
-def arm_model(urdf: str | bytes) -> Chain:
+def arm_model(urdf: Union[str, bytes]) -> Chain:
     """The right arm's model from the PR2's URDF text: its chain `torso_lift_link` -> `r_gripper_tool_frame`
     (`clients.urdf.UrdfError` naming the problem if the URDF has none or one the reader cannot use)."""
     return read_chain(urdf, ROOT, TIP)
@@ -139,7 +139,7 @@ def check_configuration(arm: Chain, names: Sequence[str], q: Sequence[float], wh
 
 def back_off(
     arm: Chain, q: np.ndarray, distance: float, iterations: int = 100, damping: float = 0.01
-) -> np.ndarray | None:
+) -> Optional[np.ndarray]:
     """A configuration within the limits with the tool `distance` back along its x axis from where `q` puts it
     (damped least squares; a joint at a limit that the step pushes out is held there), or None."""
     lower, upper = arm.lower, arm.upper
@@ -176,7 +176,7 @@ def pre_handover(arm: Chain, q: np.ndarray, approach_m: float) -> np.ndarray:
     raise ExecutionError(f"the joint limits let the tool back off not even {approach_m / 4:g} m from the handover")
 
 
-def _segment(arm: Chain, start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> list[JointTrajectoryPoint]:
+def _segment(arm: Chain, start: np.ndarray, end: np.ndarray, motion: Motion, t0: float) -> List[JointTrajectoryPoint]:
     """Points from `start` (excluded) to `end` (continuous joints the short way), at rest at both, times from `t0`:
     ruckig's time-optimal profile within the velocity, acceleration and jerk limits, every joint arriving together."""
     delta = np.where(arm.continuous, wrap(arm, end - start), end - start)
@@ -229,7 +229,7 @@ def trajectory(arm: Chain, waypoints: Sequence[np.ndarray], motion: Motion) -> J
 
 def prepare(
     arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()
-) -> list[Publication]:
+) -> List[Publication]:
     """The trajectory of `arm` (`arm_model` of the PR2's URDF) from the `current` joint state to the plan's
     configuration, the handover pose (the tool's, in `world`) and the gripper's opening, in this order."""
     if plan.robot_q is None:
@@ -271,7 +271,7 @@ class Malformed:
 def current_state(session: zenoh.Session, keys: Keys, timeout_s: float) -> JointState:
     """The first `sensor_msgs/JointState` on `keys.joint_states`, in `keys.wire`; TimeoutError if none within
     `timeout_s` (saying how many malformed messages came instead, and the first one's problem)."""
-    states: list[JointState] = []
+    states: List[JointState] = []
     arrived = threading.Event()
     malformed = Malformed(keys.joint_states)
 
@@ -306,7 +306,7 @@ def publish(session: zenoh.Session, publications: Sequence[Publication], wire: W
         session.put(publication.key, ros.encode(wire, publication.message), encoding=ros.ENCODINGS[wire])
 
 
-def write_payloads(folder: Path, publications: Sequence[Publication], wire: Wire) -> list[Path]:
+def write_payloads(folder: Path, publications: Sequence[Publication], wire: Wire) -> List[Path]:
     """Write each message's payload in `wire` to `folder`/KEY (a file per message, named after its key expression,
     the key's chunks as folders): what `publish` would put, for any decoder to read."""
     written = []

@@ -8,9 +8,8 @@ This module imports pydantic, httpx and `service.wire` only, never torch.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, List, Literal, TypeVar
+from typing import Callable, Dict, Generic, List, Literal, Optional, Type, TypeVar, Union
 from urllib.parse import quote
 
 import anyio
@@ -42,8 +41,8 @@ class Call(Generic[T]):
     method: Literal["GET", "POST"]
     path: str
     parse: Callable[[httpx.Response], T]
-    content: bytes | None = None
-    params: dict[str, str | float] | None = None
+    content: Optional[bytes] = None
+    params: Optional[Dict[str, Union[str, float]]] = None
 
     def send(self, http: httpx.Client) -> httpx.Response:
         return http.request(self.method, self.path, content=self.content, params=self.params, headers=self.headers)
@@ -54,7 +53,7 @@ class Call(Generic[T]):
         )
 
     @property
-    def headers(self) -> dict[str, str]:
+    def headers(self) -> Dict[str, str]:
         return {"content-type": "application/json"} if self.content is not None else {}
 
     def result(self, response: httpx.Response) -> T:
@@ -63,7 +62,7 @@ class Call(Generic[T]):
         return self.parse(response)
 
 
-def model(cls: type[M]) -> Callable[[httpx.Response], M]:
+def model(cls: Type[M]) -> Callable[[httpx.Response], M]:
     return lambda response: cls.model_validate_json(response.content)
 
 
@@ -82,7 +81,7 @@ def evaluate_call(request: EvaluateRequest) -> Call[EvaluateResponse]:
     return Call("POST", "/v1/evaluate", model(EvaluateResponse), content=request.model_dump_json().encode())
 
 
-def objects_call() -> Call[list[ObjectSummary]]:
+def objects_call() -> Call[List[ObjectSummary]]:
     return Call("GET", "/v1/objects", lambda response: SUMMARIES.validate_json(response.content))
 
 
@@ -90,16 +89,16 @@ def object_call(name: str) -> Call[ObjectSpec]:
     return Call("GET", f"/v1/objects/{quote(name, safe='')}", model(ObjectSpec))
 
 
-def given(**params: str | float | None) -> dict[str, str | float]:
+def given(**params: Union[str, float, None]) -> Dict[str, Union[str, float]]:
     """Query parameters that are set: the service's defaults (the wire's) stand for the rest."""
     return {name: value for name, value in params.items() if value is not None}
 
 
-def human_urdf_call(stature: float | None, side: str | None) -> Call[str]:
+def human_urdf_call(stature: Optional[float], side: Optional[str]) -> Call[str]:
     return Call("GET", "/v1/models/human.urdf", text, params=given(stature=stature, side=side))
 
 
-def pr2_urdf_call(torso: float | None) -> Call[str]:
+def pr2_urdf_call(torso: Optional[float]) -> Call[str]:
     return Call("GET", "/v1/models/pr2.urdf", text, params=given(torso=torso))
 
 
@@ -116,7 +115,7 @@ def _timeout(seconds: float) -> httpx.Timeout:
     return httpx.Timeout(seconds, connect=min(5.0, seconds))
 
 
-def bearer(token: str | None) -> dict[str, str]:
+def bearer(token: Optional[str]) -> Dict[str, str]:
     """The header that authenticates every request with `token` (a service with authentication on answers 401,
     a ServiceError, to a request without an accepted one)."""
     return {} if token is None else {"authorization": f"Bearer {token}"}
@@ -132,8 +131,8 @@ class HandoverClient:
         *,
         timeout_s: float = 60.0,
         retry: Retry = Retry(),
-        transport: httpx.BaseTransport | None = None,
-        token: str | None = None,
+        transport: Optional[httpx.BaseTransport] = None,
+        token: Optional[str] = None,
     ):
         self.retry = retry
         self.http = httpx.Client(
@@ -164,7 +163,7 @@ class HandoverClient:
         """POST /v1/evaluate: one candidate in full detail."""
         return self.send(evaluate_call(request))
 
-    def objects(self) -> list[ObjectSummary]:
+    def objects(self) -> List[ObjectSummary]:
         """GET /v1/objects: the built-in objects."""
         return self.send(objects_call())
 
@@ -172,11 +171,11 @@ class HandoverClient:
         """GET /v1/objects/{name}: a built-in object's spec (ServiceError 404 if unknown)."""
         return self.send(object_call(name))
 
-    def human_urdf(self, stature: float | None = None, side: str | None = None) -> str:
+    def human_urdf(self, stature: Optional[float] = None, side: Optional[str] = None) -> str:
         """GET /v1/models/human.urdf (the service's default person where not given)."""
         return self.send(human_urdf_call(stature, side))
 
-    def pr2_urdf(self, torso: float | None = None) -> str:
+    def pr2_urdf(self, torso: Optional[float] = None) -> str:
         """GET /v1/models/pr2.urdf (the service's default torso lift where not given)."""
         return self.send(pr2_urdf_call(torso))
 
@@ -207,8 +206,8 @@ class AsyncHandoverClient:
         *,
         timeout_s: float = 60.0,
         retry: Retry = Retry(),
-        transport: httpx.AsyncBaseTransport | None = None,
-        token: str | None = None,
+        transport: Optional[httpx.AsyncBaseTransport] = None,
+        token: Optional[str] = None,
     ):
         self.retry = retry
         self.http = httpx.AsyncClient(
@@ -235,16 +234,16 @@ class AsyncHandoverClient:
     async def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
         return await self.send(evaluate_call(request))
 
-    async def objects(self) -> list[ObjectSummary]:
+    async def objects(self) -> List[ObjectSummary]:
         return await self.send(objects_call())
 
     async def object_spec(self, name: str) -> ObjectSpec:
         return await self.send(object_call(name))
 
-    async def human_urdf(self, stature: float | None = None, side: str | None = None) -> str:
+    async def human_urdf(self, stature: Optional[float] = None, side: Optional[str] = None) -> str:
         return await self.send(human_urdf_call(stature, side))
 
-    async def pr2_urdf(self, torso: float | None = None) -> str:
+    async def pr2_urdf(self, torso: Optional[float] = None) -> str:
         return await self.send(pr2_urdf_call(torso))
 
     async def health(self) -> HealthStatus:

@@ -6,7 +6,7 @@ into ROS 1 and ROS 2 bytes. Pure pydantic (no torch, no numpy)."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, List, Tuple
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from typing_extensions import Annotated
@@ -59,10 +59,10 @@ class Header(Message):
 class JointTrajectoryPoint(Message):
     """Positions (rad), velocities (rad/s) and accelerations (rad/s^2) of every joint, at `time_from_start`."""
 
-    positions: list[FiniteFloat]
-    velocities: list[FiniteFloat] = []
-    accelerations: list[FiniteFloat] = []
-    effort: list[FiniteFloat] = []
+    positions: List[FiniteFloat]
+    velocities: List[FiniteFloat] = []
+    accelerations: List[FiniteFloat] = []
+    effort: List[FiniteFloat] = []
     time_from_start: Duration
 
 
@@ -70,8 +70,8 @@ class JointTrajectory(Message):
     """`trajectory_msgs/JointTrajectory`: the points' values are in the order of `joint_names`."""
 
     header: Header = Header()
-    joint_names: list[str]
-    points: list[JointTrajectoryPoint]
+    joint_names: List[str]
+    points: List[JointTrajectoryPoint]
 
 
 class Pr2GripperCommand(Message):
@@ -86,10 +86,10 @@ class JointState(Message):
     """`sensor_msgs/JointState`: any joints of the robot, in any order (values may be NaN where unknown)."""
 
     header: Header = Header()
-    name: list[str]
-    position: list[float]
-    velocity: list[float] = []
-    effort: list[float] = []
+    name: List[str]
+    position: List[float]
+    velocity: List[float] = []
+    effort: List[float] = []
 
     @model_validator(mode="after")
     def _one_position_per_name(self) -> JointState:
@@ -97,7 +97,7 @@ class JointState(Message):
             raise ValueError(f"{len(self.name)} names but {len(self.position)} positions")
         return self
 
-    def positions(self, names: tuple[str, ...]) -> list[float]:
+    def positions(self, names: Tuple[str, ...]) -> List[float]:
         """The positions of `names`, in that order; KeyError naming a joint the state lacks."""
         by_name = dict(zip(self.name, self.position))  # as long, by the validator
         missing = [n for n in names if n not in by_name]

@@ -8,6 +8,7 @@ import random
 import time
 from dataclasses import dataclass
 from email.utils import parsedate_to_datetime
+from typing import Optional
 
 RETRIED_STATUSES = (429, 503)  # answers a client may retry, after the planner's Retry-After
 
@@ -25,7 +26,7 @@ class Retry:
     max_retry_after_s: float = 30.0
     jitter: float = 0.5
 
-    def delay(self, attempt: int, retry_after_s: float | None = None) -> float:
+    def delay(self, attempt: int, retry_after_s: Optional[float] = None) -> float:
         """The wait before try `attempt + 1`: at least the planner's `retry_after_s` where it gave one (at most
         `max_retry_after_s`, times 1 to 1 + `jitter`), else the backoff."""
         if retry_after_s is not None:
@@ -33,7 +34,7 @@ class Retry:
         return min(self.max_backoff_s, self.backoff_s * 2**attempt)
 
 
-def retry_after(value: str | None) -> float | None:
+def retry_after(value: Optional[str]) -> Optional[float]:
     """Seconds to wait from a `Retry-After` value (delta-seconds or an HTTP date); None if absent or unreadable."""
     if not value:
         return None

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Dict, Literal, Tuple, Type
 
 import numpy as np
 from pydantic import BaseModel, ValidationError
@@ -37,10 +37,10 @@ from clients.messages import (
 from service.wire import PlannedPose
 
 Wire = Literal["json", "ros1", "ros2"]
-WIRES: tuple[Wire, ...] = ("json", "ros1", "ros2")
+WIRES: Tuple[Wire, ...] = ("json", "ros1", "ros2")
 MSG = Path(__file__).with_name("msg")
 # The ROS 2 name of each message model's type (rosbags names ROS 1 types the same way).
-TYPES: dict[type[BaseModel], str] = {
+TYPES: Dict[Type[BaseModel], str] = {
     JointTrajectory: "trajectory_msgs/msg/JointTrajectory",
     JointState: "sensor_msgs/msg/JointState",
     PoseStamped: "geometry_msgs/msg/PoseStamped",
@@ -75,7 +75,7 @@ def md5sum(typename: str) -> str:
     return typestore("ros1").generate_msgdef(typename, ros_version=1)[1]
 
 
-def key(wire: Wire, topic: str, model: type[BaseModel], robot_id: str = "pr2") -> str:
+def key(wire: Wire, topic: str, model: Type[BaseModel], robot_id: str = "pr2") -> str:
     """The zenoh key that `topic` (a ROS topic name) of messages `model` travels on in `wire` (see the module)."""
     name = topic.strip("/")
     if not name:
@@ -99,7 +99,7 @@ def encode(wire: Wire, message: BaseModel) -> bytes:
     return bytes(data)
 
 
-def decode(wire: Wire, payload: bytes, model: type[Any]) -> Any:
+def decode(wire: Wire, payload: bytes, model: Type[Any]) -> Any:
     """The message `model` (JointState or JointControllerState) of a payload in `wire`; WireError if it is none.
 
     JSON takes either ROS shape of times (`{secs, nsecs}` of ROS 1, `{sec, nanosec}` of ROS 2)."""

@@ -20,10 +20,9 @@ from __future__ import annotations
 import json
 import threading
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Dict, Optional, Sequence
 
 from pydantic import ValidationError
 
@@ -66,7 +65,7 @@ class Node:
         from trajectory_msgs.msg import JointTrajectory
 
         self.rospy, self.client, self.motion, self.release = rospy, client, motion, release
-        pr2: dict[str, Any] = {}
+        pr2: Dict[str, Any] = {}
         for name in ("Pr2GripperCommand", "JointControllerState"):  # their full definitions, as in a bag
             text = ros.typestore("ros1").generate_msgdef(f"pr2_controllers_msgs/msg/{name}", ros_version=1)[0]
             pr2.update(genpy.dynamic.generate_dynamic(f"pr2_controllers_msgs/{name}", text))
@@ -76,8 +75,8 @@ class Node:
             "gripper": pr2["pr2_controllers_msgs/Pr2GripperCommand"],
         }
         self.lock = threading.Lock()
-        self.state: JointState | None = None
-        self.effort: float | None = None
+        self.state: Optional[JointState] = None
+        self.effort: Optional[float] = None
         self.busy = False
         self.publishers = {name: rospy.Publisher(TOPICS[name], kind, queue_size=1) for name, kind in self.types.items()}
         self.status = rospy.Publisher("~status", String, queue_size=10)

@@ -12,8 +12,8 @@ Only the standard library's `xml.etree` and numpy: no torch, no ROS (any robot_d
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -41,7 +41,7 @@ def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
     )
 
 
-def matrix_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
+def matrix_rpy(rotation: np.ndarray) -> Tuple[float, float, float]:
     """URDF roll, pitch, yaw of a rotation [3, 3] (pitch in [-pi/2, pi/2]; at +-pi/2, roll carries the rest)."""
     pitch = math.atan2(-rotation[2, 0], math.hypot(rotation[0, 0], rotation[1, 0]))
     if math.hypot(rotation[0, 0], rotation[1, 0]) < 1e-12:  # gimbal lock: only roll -+ yaw is defined
@@ -73,16 +73,16 @@ class Joint:
     kind: str
     origin: np.ndarray
     axis: np.ndarray
-    limits: tuple[float, float] | None
+    limits: Optional[Tuple[float, float]]
     velocity: float
 
     @property
-    def xyz(self) -> tuple[float, float, float]:
+    def xyz(self) -> Tuple[float, float, float]:
         x, y, z = self.origin[:3, 3].tolist()
         return x, y, z
 
     @property
-    def rpy(self) -> tuple[float, float, float]:
+    def rpy(self) -> Tuple[float, float, float]:
         return matrix_rpy(self.origin[:3, :3])
 
 
@@ -94,9 +94,9 @@ class Chain:
 
     root: str
     tip: str
-    joints: tuple[Joint, ...]
+    joints: Tuple[Joint, ...]
     tip_origin: np.ndarray
-    joint_names: tuple[str, ...] = field(init=False)
+    joint_names: Tuple[str, ...] = field(init=False)
     continuous: np.ndarray = field(init=False)
     lower: np.ndarray = field(init=False)
     upper: np.ndarray = field(init=False)
@@ -119,7 +119,7 @@ class Chain:
     def dof(self) -> int:
         return len(self.joints)
 
-    def forward(self, q: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def forward(self, q: Union[Sequence[float], np.ndarray]) -> Tuple[np.ndarray, np.ndarray]:
         """Joint values [dof] -> the pose of `tip` in `root` [4, 4] and the geometric Jacobian [6, dof] of `tip`'s
         origin there (linear rows first, then angular)."""
         values = np.asarray(q, dtype=np.float64)
@@ -141,7 +141,7 @@ class Chain:
         return pose, jacobian
 
 
-def _numbers(element: ET.Element, attribute: str, default: str, count: int, where: str) -> list[float]:
+def _numbers(element: ET.Element, attribute: str, default: str, count: int, where: str) -> List[float]:
     text = element.get(attribute, default)
     try:
         values = [float(v) for v in text.split()]
@@ -152,7 +152,7 @@ def _numbers(element: ET.Element, attribute: str, default: str, count: int, wher
     return values
 
 
-def _number(element: ET.Element, attribute: str, where: str) -> float | None:
+def _number(element: ET.Element, attribute: str, where: str) -> Optional[float]:
     text = element.get(attribute)
     if text is None:
         return None
@@ -197,7 +197,7 @@ def _moving(joint: ET.Element, kind: str, origin: np.ndarray, where: str) -> Joi
         velocity = math.inf
     if not velocity > 0:
         raise UrdfError(f"{where}: the velocity limit must be positive, got {velocity!r}")
-    limits: tuple[float, float] | None = None
+    limits: Optional[Tuple[float, float]] = None
     if kind == "revolute":
         assert limit is not None
         lower, upper = (_number(limit, bound, where) for bound in ("lower", "upper"))
@@ -208,7 +208,7 @@ def _moving(joint: ET.Element, kind: str, origin: np.ndarray, where: str) -> Joi
     return Joint(name, kind, origin, axis / norm, limits, velocity)
 
 
-def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
+def read_chain(urdf: Union[str, bytes], root: str, tip: str) -> Chain:
     """The chain of `urdf` (its text) from link `root` to link `tip`; UrdfError naming the problem if there is none."""
     try:
         robot = ET.fromstring(urdf)
@@ -220,7 +220,7 @@ def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
     for name, what in ((root, "root"), (tip, "tip")):
         if name not in links:
             raise UrdfError(f"urdf: no link {name!r} (the chain's {what}) in robot {robot.get('name')!r}")
-    parent_joint: dict[str, ET.Element] = {}
+    parent_joint: Dict[str, ET.Element] = {}
     for joint in robot.findall("joint"):
         where = f"urdf: joint {joint.get('name')!r}"
         child = _link(joint, "child", where)
@@ -228,7 +228,7 @@ def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
             other = parent_joint[child].get("name")
             raise UrdfError(f"{where}: link {child!r} is already the child of joint {other!r}")
         parent_joint[child] = joint
-    path: list[ET.Element] = []  # the joints from tip up to root
+    path: List[ET.Element] = []  # the joints from tip up to root
     link = tip
     while link != root:
         above = parent_joint.get(link)
@@ -236,7 +236,7 @@ def read_chain(urdf: str | bytes, root: str, tip: str) -> Chain:
             raise UrdfError(f"urdf: no chain from link {root!r} to link {tip!r} (link {link!r} is not below {root!r})")
         path.append(above)
         link = _link(above, "parent", f"urdf: joint {above.get('name')!r}")
-    joints: list[Joint] = []
+    joints: List[Joint] = []
     fixed = np.eye(4)  # the fixed joints since the last moving one
     for joint in reversed(path):
         where = f"urdf: joint {joint.get('name')!r}"

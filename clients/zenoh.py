@@ -15,10 +15,9 @@ import logging
 import threading
 import time
 import uuid
-from collections.abc import Sequence
 from concurrent.futures import Future
 from os import PathLike
-from typing import Any, TypeVar
+from typing import Any, Dict, List, Optional, Sequence, Set, Type, TypeVar, Union
 
 import zenoh
 from pydantic import BaseModel, ValidationError
@@ -60,7 +59,7 @@ class PlannerTimeoutError(ClientError, TimeoutError):
     """A planner took the query but gave no answer within the client's timeout."""
 
 
-def answer(model: type[M], status: int | None, payload: bytes) -> M:
+def answer(model: Type[M], status: Optional[int], payload: bytes) -> M:
     """The response model of a 200 answer; ServiceError for any other."""
     if status == 200:
         return model.model_validate_json(payload)
@@ -84,22 +83,22 @@ class ZenohClient:
 
     def __init__(
         self,
-        connect: Sequence[str] | None = None,
+        connect: Optional[Sequence[str]] = None,
         *,
-        mode: Mode | None = None,
-        listen: Sequence[str] | None = None,
+        mode: Optional[Mode] = None,
+        listen: Optional[Sequence[str]] = None,
         timeout_s: float = 60.0,
         retry: Retry = Retry(retries=5),
-        config_file: str | PathLike[str] | None = None,
+        config_file: Union[str, PathLike, None] = None,
     ):
         self.timeout_s, self.retry = timeout_s, retry
         init_logging(None)  # zenoh's own logs on stdout only if RUST_LOG asks: stdout is the robot's output
         chosen, listen, connect = resolve(config_file, mode, listen, connect, lambda _: ([], [DEFAULT_ENDPOINT]))
         self.session = open_session(session_config(chosen, listen, connect, config_file), config_file)
         self._lock = threading.Lock()
-        self._subscribers: dict[str, zenoh.Subscriber[None]] = {}
-        self._pending: dict[str, Future[PlanResponse]] = {}
-        self._alive: set[str] = set()
+        self._subscribers: Dict[str, zenoh.Subscriber[None]] = {}
+        self._pending: Dict[str, Future] = {}
+        self._alive: Set[str] = set()
         self._turn = 0
         self._liveliness = self.session.liveliness().declare_subscriber(f"{ALIVE}/*", self._on_alive, history=True)
 
@@ -111,7 +110,7 @@ class ZenohClient:
         """One candidate in full detail, from the next planner in turn (see `spread`)."""
         return self.spread("evaluate", EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
 
-    def spread(self, operation: str, shared_key: str, payload: bytes, model: type[M]) -> M:
+    def spread(self, operation: str, shared_key: str, payload: bytes, model: Type[M]) -> M:
         """Query the planners seen alive in turn (round robin over their own keys, `planner_key`), so that several
         planners share the load; while none is seen, or when the one in turn does not answer (it has just gone),
         the shared key, which zenoh routes to any planner, with the client's retries."""
@@ -138,7 +137,7 @@ class ZenohClient:
             else:
                 self._alive.discard(instance)
 
-    def pr2_urdf(self, torso: float | None = None) -> str:
+    def pr2_urdf(self, torso: Optional[float] = None) -> str:
         """Query `handover/v1/models/pr2.urdf?torso=...`: the URDF of the PR2's right arm that the planner plans
         with (as HTTP's GET /v1/models/pr2.urdf; the planner's default torso lift where not given), e.g. for
         `clients.executor.arm_model`; ServiceError 422 for a torso lift out of range."""
@@ -148,7 +147,7 @@ class ZenohClient:
             return result.payload.to_string()
         raise ServiceError.from_payload(status_of(result.encoding) or 0, result.payload.to_bytes(), "zenoh")
 
-    def query(self, key: str, payload: bytes, model: type[M]) -> M:
+    def query(self, key: str, payload: bytes, model: Type[M]) -> M:
         """Send `payload` (JSON bytes) to the planner on `key` and read its answer as `model`; a planner shedding
         load (503, 429) is asked again after the wait its answer gives, within the client's retries."""
         for attempt in range(self.retry.retries + 1):
@@ -162,8 +161,8 @@ class ZenohClient:
         return answer(model, status, result.payload.to_bytes())
 
     def _ask(
-        self, key: str, selector: str | zenoh.Selector, payload: bytes | None, retries: int | None = None
-    ) -> zenoh.Sample | zenoh.ReplyError:
+        self, key: str, selector: Union[str, zenoh.Selector], payload: Optional[bytes], retries: Optional[int] = None
+    ) -> Union[zenoh.Sample, zenoh.ReplyError]:
         """The first answer to a query of `selector` (on `key`), with `payload` as JSON if any; retried while no
         planner answers (NoPlannerError after the last try), PlannerTimeoutError on zenoh's query timeout."""
         retries = self.retry.retries if retries is None else retries
@@ -188,12 +187,12 @@ class ZenohClient:
                 time.sleep(delay)
         raise NoPlannerError(f"no planner answered on {key} in {retries + 1} tries")
 
-    def submit(self, request: PlanRequest, robot_id: str, request_id: str | None = None) -> Future[PlanResponse]:
+    def submit(self, request: PlanRequest, robot_id: str, request_id: Optional[str] = None) -> Future:
         """Publish a plan request on `handover/v1/requests/{robot_id}/{request_id}` (a random id by default) and
         return at once: the future resolves with the plan published on `handover/v1/plans/{robot_id}/{request_id}`
         (or raises ServiceError). While no planner subscribes, retries as `query` does, then NoPlannerError."""
         request_id = uuid.uuid4().hex if request_id is None else chunk("request_id", request_id)
-        future: Future[PlanResponse] = Future()
+        future: Future = Future()
         key, answer_key = request_key(robot_id, request_id), plan_key(robot_id, request_id)
         with self._lock:
             if robot_id not in self._subscribers:
@@ -226,7 +225,7 @@ class ZenohClient:
         except (ServiceError, ValidationError) as error:
             future.set_exception(error)
 
-    def planners(self, timeout_s: float = 3.0) -> list[str]:
+    def planners(self, timeout_s: float = 3.0) -> List[str]:
         """The instances of the planners running now (their liveliness tokens `handover/v1/alive/{instance}`).
 
         While none has answered, asks again until `timeout_s` has passed: a session just opened may not have

@@ -3,14 +3,14 @@ command-line values (so that no CLI declares a default or a bound of its own).""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Dict, List, Optional, Tuple, Type
 
 from pydantic import BaseModel, ValidationError
 
 from service.wire.requests import PlanRequest, Resolution
 
 
-def default(model: type[BaseModel], field: str) -> Any:
+def default(model: Type[BaseModel], field: str) -> Any:
     return model.model_fields[field].get_default(call_default_factory=True)
 
 
@@ -21,7 +21,7 @@ def shown(value: Any) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
-def help_of(model: type[BaseModel], field: str) -> str:
+def help_of(model: Type[BaseModel], field: str) -> str:
     """The field's description and its default."""
     description = model.model_fields[field].description or field
     return f"{description.rstrip('.')} (default {shown(default(model, field))})."
@@ -32,16 +32,16 @@ RESOLUTION_DEFAULT = shown((default(Resolution, "metres"), default(Resolution, "
 
 def plan_request(
     obj: str,
-    goals: list[str] | None,
-    resolution: tuple[float, float] | None = None,
+    goals: Optional[List[str]],
+    resolution: Optional[Tuple[float, float]] = None,
     robot_resolution: bool = False,
-    counts: tuple[int, int, int] | None = None,
-    orientations: int | None = None,
+    counts: Optional[Tuple[int, int, int]] = None,
+    orientations: Optional[int] = None,
     **fields: Any,
 ) -> PlanRequest:
     """A plan request from command-line values (None: the wire default); `resolution` sets the human grasp
     grid, and the robot's too with `robot_resolution`. ValueError naming each bad field."""
-    values: dict[str, Any] = {"object": obj, "goals": goals or [], **fields}
+    values: Dict[str, Any] = {"object": obj, "goals": goals or [], **fields}
     if resolution is not None:
         grid = {"metres": resolution[0], "radians": resolution[1]}
         values["human_resolution"] = grid

@@ -4,9 +4,10 @@ dict form). Every model refuses unknown fields, so a misspelt key is an error th
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import List
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from typing_extensions import Annotated
 
 RIGID_TOLERANCE = 1e-6
 UNIT_QUATERNION_TOLERANCE = 1e-3
@@ -29,9 +30,9 @@ QuaternionPart = Annotated[
         description="A component of the unit quaternion.",
     ),
 ]
-Row4 = Annotated[list[Coordinate], Field(min_length=4, max_length=4)]
-Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
-Bound = Annotated[list[Coordinate], Field(min_length=2, max_length=2)]
+Row4 = Annotated[List[Coordinate], Field(min_length=4, max_length=4)]
+Matrix4 = Annotated[List[Row4], Field(min_length=4, max_length=4)]
+Bound = Annotated[List[Coordinate], Field(min_length=2, max_length=2)]
 
 
 class Strict(BaseModel):
@@ -92,9 +93,9 @@ class PlannedPose(Strict):
     orientation: Annotated[Quaternion, Field(description="The frame's orientation, a unit quaternion.")]
 
 
-def check_rigid(matrix: list[list[float]]) -> list[list[float]]:
+def check_rigid(matrix: List[List[float]]) -> List[List[float]]:
     """Refuse a 4x4 matrix that is not a rigid transform (orthonormal rotation, det +1, last row 0 0 0 1)."""
-    if any(abs(a - b) > RIGID_TOLERANCE for a, b in zip(matrix[3], (0.0, 0.0, 0.0, 1.0), strict=True)):
+    if any(abs(a - b) > RIGID_TOLERANCE for a, b in zip(matrix[3], (0.0, 0.0, 0.0, 1.0))):
         raise ValueError(f"last row must be [0, 0, 0, 1], got {matrix[3]}")
     rotation = [row[:3] for row in matrix[:3]]
     for i in range(3):
@@ -118,7 +119,7 @@ class TSRSpec(Strict):
     T0_w: Annotated[Matrix4, Field(description="The TSR frame in the object frame, a 4x4 rigid transform (m).")]
     Tw_e: Annotated[Matrix4, Field(description="The grasp frame in the TSR frame at zero offset (4x4, m).")]
     Bw: Annotated[
-        list[Bound],
+        List[Bound],
         Field(
             min_length=6,
             max_length=6,
@@ -131,17 +132,17 @@ class TSRSpec(Strict):
 
     @field_validator("T0_w", "Tw_e")
     @classmethod
-    def _rigid(cls, value: list[list[float]]) -> list[list[float]]:
+    def _rigid(cls, value: List[List[float]]) -> List[List[float]]:
         return check_rigid(value)
 
     @field_validator("Bw")
     @classmethod
-    def _bounds(cls, value: list[list[float]]) -> list[list[float]]:
+    def _bounds(cls, value: List[List[float]]) -> List[List[float]]:
         names = ("x", "y", "z", "roll", "pitch", "yaw")
-        for row, (low, high) in zip(names, value, strict=True):
+        for row, (low, high) in zip(names, value):
             if low > high:
                 raise ValueError(f"row {row}: min {low} is above max {high}")
-        for row, (low, high) in zip(names[3:], value[3:], strict=True):
+        for row, (low, high) in zip(names[3:], value[3:]):
             if min(low, high) < -FULL_TURN or max(low, high) > FULL_TURN:
                 raise ValueError(f"row {row}: [{low}, {high}] leaves [-2 pi, 2 pi] radians")
             if high - low > FULL_TURN + 1e-9:

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import List, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
+from typing_extensions import Annotated
 
 from service.wire.geometry import Pose, Strict, TSRSpec, Vector3
 
@@ -42,7 +43,7 @@ class Box(Strict):
         return value
 
 
-Shape = Annotated[Cylinder | Box, Field(discriminator="type")]
+Shape = Annotated[Union[Cylinder, Box], Field(discriminator="type")]
 
 
 class Goal(Strict):
@@ -65,15 +66,15 @@ class ObjectSpec(Strict):
         str, Field(min_length=1, max_length=64, pattern=r"^[a-z0-9_\-]+$", description="The object's name.")
     ]
     description: Annotated[Description, Field(description="What the object is, for people.")] = ""
-    shapes: Annotated[list[Shape], Field(min_length=1, max_length=64, description="The object's geometry.")]
+    shapes: Annotated[List[Shape], Field(min_length=1, max_length=64, description="The object's geometry.")]
     human_grasps: Annotated[
-        list[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the person's palm frame.")
+        List[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the person's palm frame.")
     ]
     robot_grasps: Annotated[
-        list[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the PR2's r_gripper_tool_frame.")
+        List[TSRSpec], Field(min_length=1, max_length=256, description="TSRs of the PR2's r_gripper_tool_frame.")
     ]
-    goals: Annotated[list[Goal], Field(max_length=1000, description="Named goals.")] = Field(default_factory=list)
-    user_study_goals: Annotated[list[Goal], Field(max_length=1000, description="The user study's goals.")] = Field(
+    goals: Annotated[List[Goal], Field(max_length=1000, description="Named goals.")] = Field(default_factory=list)
+    user_study_goals: Annotated[List[Goal], Field(max_length=1000, description="The user study's goals.")] = Field(
         default_factory=list
     )
 
@@ -96,4 +97,4 @@ class ObjectSummary(Strict):
 
     name: Annotated[str, Field(description="The object's name.")]
     description: Annotated[str, Field(description="What the object is.")]
-    goals: Annotated[list[str], Field(description="Its goals' names.")]
+    goals: Annotated[List[str], Field(description="Its goals' names.")]

@@ -4,16 +4,17 @@ the service is declared here, once; the core, the CLI and the studies take their
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import List, Literal, Optional, Tuple, Union
 
 from pydantic import ConfigDict, Field, model_validator
+from typing_extensions import Annotated
 
 from service.wire.geometry import Angle, Coordinate, Pose, Strict
 from service.wire.objects import ObjectSpec
 
 MAX_COST = 1000.0  # cost parameters (weights, penalties, thresholds) stay below this: no cost overflows
 MAX_SEED = 2**64 - 1  # a seed is a 64-bit unsigned integer
-Joints7 = Annotated[list[Angle], Field(min_length=7, max_length=7)]
+Joints7 = Annotated[List[Angle], Field(min_length=7, max_length=7)]
 CostValue = Annotated[float, Field(ge=0, le=MAX_COST, allow_inf_nan=False)]
 Metric = Literal["expected", "average", "average_pooled", "feasibility"]
 Side = Literal["right", "left"]
@@ -46,7 +47,7 @@ class RegionSpec(Strict):
     super-Fibonacci grid of `orientations` object orientations."""
 
     counts: Annotated[
-        tuple[AxisCount, AxisCount, AxisCount], Field(description="Handover positions per axis (x, y, z).")
+        Tuple[AxisCount, AxisCount, AxisCount], Field(description="Handover positions per axis (x, y, z).")
     ] = (3, 3, 3)
     orientations: Annotated[int, Field(ge=1, le=4096, description="Handover orientations per position.")] = 32
 
@@ -68,10 +69,10 @@ class WeightedDistanceCost(Strict):
 
     type: Annotated[Literal["weighted_distance"], Field(description="The kind of cost.")] = "weighted_distance"
     rest: Annotated[
-        Joints7 | None, Field(description="The rest configuration q*, 7 joint angles in radians (within 2 pi).")
+        Optional[Joints7], Field(description="The rest configuration q*, 7 joint angles in radians (within 2 pi).")
     ] = None
     weights: Annotated[
-        Annotated[list[CostValue], Field(min_length=7, max_length=7)] | None,
+        Optional[Annotated[List[CostValue], Field(min_length=7, max_length=7)]],
         Field(description="The joints' weights w, 7 numbers from 0 to 1000, per radian squared."),
     ] = None
 
@@ -82,7 +83,7 @@ class RulaCost(Strict):
     type: Annotated[Literal["rula"], Field(description="The kind of cost.")] = "rula"
 
 
-CostSpec = Annotated[WeightedDistanceCost | RulaCost, Field(discriminator="type")]
+CostSpec = Annotated[Union[WeightedDistanceCost, RulaCost], Field(discriminator="type")]
 
 
 class CostThresholds(Strict):
@@ -105,11 +106,11 @@ class ProblemSpec(Strict):
     discretisation."""
 
     object: Annotated[
-        Annotated[str, Field(min_length=1, max_length=64)] | ObjectSpec,
+        Union[Annotated[str, Field(min_length=1, max_length=64)], ObjectSpec],
         Field(description="A built-in object's name (GET /v1/objects), or a whole object."),
     ]
     goals: Annotated[
-        list[Annotated[str, Field(min_length=1, max_length=128)] | Pose],
+        List[Union[Annotated[str, Field(min_length=1, max_length=128)], Pose]],
         Field(description="Goals of the object, alternatives: goal names of the object or `world_T_object` poses."),
     ] = Field(default_factory=list)
     rationality: Annotated[

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Dict, List, Literal, Optional, Union
 
 from pydantic import Field
+from typing_extensions import Annotated
 
 from service.wire.geometry import PlannedPose, Strict
 from service.wire.requests import CostThresholds
@@ -17,10 +18,10 @@ class Configuration(Strict):
 
     grasp: Annotated[str, Field(description="The human grasp TSR's name.")]
     grasp_index: Annotated[int, Field(description="The grasp's index in the discretised set.")]
-    q: Annotated[list[float], Field(description="The arm's joint values, radians, in the arm's joint order.")]
+    q: Annotated[List[float], Field(description="The arm's joint values, radians, in the arm's joint order.")]
     cost: Annotated[float, Field(description="Its ergonomic cost C(q).")]
     probability: Annotated[float, Field(description="At the handover P(q); at a goal P(q | grasp).")]
-    goal_index: Annotated[int | None, Field(description="The goal it reaches (goal configurations only).")] = None
+    goal_index: Annotated[Optional[int], Field(description="The goal it reaches (goal configurations only).")] = None
 
 
 class GraspChoice(Strict):
@@ -30,14 +31,14 @@ class GraspChoice(Strict):
     grasp_index: Annotated[int, Field(description="The grasp's index in the discretised set.")]
     probability: Annotated[float, Field(description="The probability that the person takes this grasp.")]
     configurations: Annotated[int, Field(description="Its arm configurations available at the handover.")]
-    best_q: Annotated[list[float], Field(description="Its cheapest configuration, radians.")]
+    best_q: Annotated[List[float], Field(description="Its cheapest configuration, radians.")]
     best_cost: Annotated[float, Field(description="The cost of that configuration.")]
     expected_handover_cost: Annotated[float, Field(description="E[C] over its configurations at the handover.")]
     expected_goal_cost: Annotated[
-        float | None, Field(description="E[C] at the goal with this grasp; null without goals.")
+        Optional[float], Field(description="E[C] at the goal with this grasp; null without goals.")
     ]
     goal_configurations: Annotated[
-        int | None, Field(description="Its configurations at the goals; null without goals.")
+        Optional[int], Field(description="Its configurations at the goals; null without goals.")
     ]
     regrasp: Annotated[bool, Field(description="Whether the person would have to regrasp to reach a goal.")]
 
@@ -46,8 +47,8 @@ class CostHistogram(Strict):
     """Costs of every configuration available at the handover: bin edges and counts, and the great / OK / bad
     counts at the request's thresholds."""
 
-    edges: Annotated[list[float], Field(description="Bin edges of the costs.")]
-    counts: Annotated[list[int], Field(description="Configurations per bin.")]
+    edges: Annotated[List[float], Field(description="Bin edges of the costs.")]
+    counts: Annotated[List[int], Field(description="Configurations per bin.")]
     great: Annotated[int, Field(description="Configurations below the great threshold.")]
     ok: Annotated[int, Field(description="Configurations between the thresholds.")]
     bad: Annotated[int, Field(description="Configurations above the bad threshold.")]
@@ -67,17 +68,19 @@ class Plan(Strict):
 
     rank: Annotated[int, Field(description="1 for the best plan by the request's metric.")]
     robot_grasp: Annotated[str, Field(description="The robot grasp TSR's name.")]
-    robot_grasp_index: Annotated[int | None, Field(description="Its index in the discretised set.")]
+    robot_grasp_index: Annotated[Optional[int], Field(description="Its index in the discretised set.")]
     object_T_tool: Annotated[PlannedPose, Field(description="The PR2's r_gripper_tool_frame in the object frame.")]
     world_T_object: Annotated[PlannedPose, Field(description="The object at the handover, in world.")]
     world_T_tool: Annotated[PlannedPose, Field(description="The gripper at the handover, in world.")]
-    robot_joint_names: Annotated[list[str], Field(description="The PR2 arm's joints, the order of robot_q.")]
-    robot_q: Annotated[list[float] | None, Field(description="A PR2 configuration reaching it, radians; null if none.")]
+    robot_joint_names: Annotated[List[str], Field(description="The PR2 arm's joints, the order of robot_q.")]
+    robot_q: Annotated[
+        Optional[List[float]], Field(description="A PR2 configuration reaching it, radians; null if none.")
+    ]
     scores: Annotated[Scores, Field(description="The metrics of this candidate.")]
     expected_handover_cost: Annotated[float, Field(description="E[C] at the handover.")]
     expected_goal_cost: Annotated[float, Field(description="E[C] at the goal (0 without goals).")]
     expected_total_cost: Annotated[float, Field(description="Their sum.")]
-    grasp_distribution: Annotated[list[GraspChoice], Field(description="Every available human grasp.")]
+    grasp_distribution: Annotated[List[GraspChoice], Field(description="Every available human grasp.")]
     most_probable: Annotated[Configuration, Field(description="The likeliest configuration at the handover.")]
     riskiest: Annotated[Configuration, Field(description="The configuration adding most to the expected cost.")]
     histogram: Annotated[CostHistogram, Field(description="Costs of the available configurations.")]
@@ -88,7 +91,7 @@ class PlanResponse(Strict):
 
     object: Annotated[str, Field(description="The object's name.")]
     metric: Annotated[str, Field(description="The metric the plans are ranked by.")]
-    plans: Annotated[list[Plan], Field(description="The best plans the PR2 reaches, best first.")]
+    plans: Annotated[List[Plan], Field(description="The best plans the PR2 reaches, best first.")]
     human_grasps: Annotated[int, Field(description="Human grasps in the discretised set.")]
     robot_grasps: Annotated[int, Field(description="Robot grasps in the discretised set.")]
     handover_poses: Annotated[int, Field(description="Handover poses searched.")]
@@ -96,8 +99,8 @@ class PlanResponse(Strict):
     available_candidates: Annotated[int, Field(description="Candidates leaving the person a configuration.")]
     checked_for_reach: Annotated[int, Field(description="Candidates whose PR2 reach was checked.")]
     skipped_unreachable: Annotated[int, Field(description="Better-ranked candidates the PR2 cannot reach.")]
-    reason: Annotated[str | None, Field(description="Why there are no plans, if none.")] = None
-    timings_s: Annotated[dict[str, float], Field(description="Seconds per phase, and total.")]
+    reason: Annotated[Optional[str], Field(description="Why there are no plans, if none.")] = None
+    timings_s: Annotated[Dict[str, float], Field(description="Seconds per phase, and total.")]
 
 
 class EvaluateResponse(Strict):
@@ -105,12 +108,14 @@ class EvaluateResponse(Strict):
     available at the handover with P(q), and every goal configuration of each available grasp with P(q | g)."""
 
     object: Annotated[str, Field(description="The object's name.")]
-    plan: Annotated[Plan | None, Field(description="The candidate as a plan; null if no configuration is available.")]
-    reason: Annotated[str | None, Field(description="Why there is no plan, if none.")] = None
-    handover_configurations: Annotated[
-        list[Configuration], Field(description="Every configuration available at the handover.")
+    plan: Annotated[
+        Optional[Plan], Field(description="The candidate as a plan; null if no configuration is available.")
     ]
-    goal_configurations: Annotated[list[Configuration], Field(description="Every goal configuration of each grasp.")]
+    reason: Annotated[Optional[str], Field(description="Why there is no plan, if none.")] = None
+    handover_configurations: Annotated[
+        List[Configuration], Field(description="Every configuration available at the handover.")
+    ]
+    goal_configurations: Annotated[List[Configuration], Field(description="Every goal configuration of each grasp.")]
     regrasp_penalty: Annotated[float, Field(description="The penalty of a regrasp at the goal.")]
 
 
@@ -118,7 +123,7 @@ class ErrorDetail(Strict):
     """One problem with a request: `loc` is the JSON path of the offending field, first the part of the request
     (`body`, `query`, `path`); `type` a short machine-readable kind (pydantic's, or the service's own)."""
 
-    loc: Annotated[list[str | int], Field(description="The JSON path of the offending field.")]
+    loc: Annotated[List[Union[str, int]], Field(description="The JSON path of the offending field.")]
     msg: Annotated[str, Field(description="What is wrong.")]
     type: Annotated[str, Field(description="The kind of error, machine-readable.")]
 
@@ -126,7 +131,7 @@ class ErrorDetail(Strict):
 class ErrorBody(Strict):
     """The body of every error response of the HTTP service."""
 
-    detail: Annotated[list[ErrorDetail], Field(description="The problems, one or more.")]
+    detail: Annotated[List[ErrorDetail], Field(description="The problems, one or more.")]
 
 
 class HealthStatus(Strict):

@@ -11,8 +11,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Callable, Sequence
-from typing import Any, Literal
+from typing import Any, Callable, List, Literal, Optional, Sequence, Tuple, Union
 
 import zenoh
 
@@ -35,9 +34,9 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
 
 Mode = Literal["peer", "client", "router"]
-Defaults = Callable[[Mode], tuple[list[str], list[str]]]  # a mode's listen and connect endpoints
+Defaults = Callable[[Mode], Tuple[List[str], List[str]]]  # a mode's listen and connect endpoints
 RUST_SOURCE = re.compile(r" at \S+\.rs:\d+\.?$")  # where in zenoh's sources an error was raised
-_logging_started: list[bool] = []
+_logging_started: List[bool] = []
 
 
 class ZenohConfigError(ValueError):
@@ -50,7 +49,7 @@ def zenoh_message(error: Exception) -> str:
     return RUST_SOURCE.sub("", str(error))
 
 
-def init_logging(default: str | None) -> None:
+def init_logging(default: Optional[str]) -> None:
     """Send zenoh's own logs to stdout as `RUST_LOG` says (e.g. `RUST_LOG=zenoh=debug`), else at `default`
     (None: no logs); once per process, the first call's default holding."""
     if not _logging_started:
@@ -61,7 +60,7 @@ def init_logging(default: str | None) -> None:
             zenoh.init_log_from_env_or(default)
 
 
-def load_config(path: str | os.PathLike[str]) -> zenoh.Config:
+def load_config(path: Union[str, os.PathLike]) -> zenoh.Config:
     """A zenoh configuration file (JSON5, JSON or YAML, zenoh's own format, as `zenohd -c` takes it);
     ZenohConfigError naming it."""
     try:
@@ -71,12 +70,12 @@ def load_config(path: str | os.PathLike[str]) -> zenoh.Config:
 
 
 def resolve(
-    file: str | os.PathLike[str] | None,
-    mode: Mode | None,
-    listen: Sequence[str] | None,
-    connect: Sequence[str] | None,
+    file: Union[str, os.PathLike, None],
+    mode: Optional[Mode],
+    listen: Optional[Sequence[str]],
+    connect: Optional[Sequence[str]],
     defaults: Defaults,
-) -> tuple[Mode, list[str], list[str]]:
+) -> Tuple[Mode, List[str], List[str]]:
     """A session's mode and endpoints: each the one given (not None), else the configuration file's (an empty
     list in it counting as none), else `defaults(mode)`'s."""
     config, pristine = (zenoh.Config() if file is None else load_config(file)), zenoh.Config()
@@ -88,7 +87,7 @@ def resolve(
     chosen: Mode = mode or found("mode") or "peer"
     default_listen, default_connect = defaults(chosen)
 
-    def endpoints(key: str, given: Sequence[str] | None, default: list[str]) -> list[str]:
+    def endpoints(key: str, given: Optional[Sequence[str]], default: List[str]) -> List[str]:
         if given is not None:
             return list(given)
         value = found(key)
@@ -130,25 +129,25 @@ def alive_key(instance: str) -> str:
     return f"{ALIVE}/{chunk('instance', instance)}"
 
 
-def encoding(status: int, retry_after_s: int | None = None) -> str:
+def encoding(status: int, retry_after_s: Optional[int] = None) -> str:
     """The encoding of an answer with `status` (and, from a planner shedding load, HTTP's Retry-After)."""
     return f"application/json;status={status}" + ("" if retry_after_s is None else f";retry-after={retry_after_s}")
 
 
-def status_of(encoding: object) -> int | None:
+def status_of(encoding: object) -> Optional[int]:
     """The status an answer's encoding carries; None for an encoding of none of this service's answers."""
     match = STATUS.match(str(encoding))
     return int(match.group(1)) if match else None
 
 
-def retry_after_of(encoding: object) -> int | None:
+def retry_after_of(encoding: object) -> Optional[int]:
     """The seconds after which a planner shedding load says to try again, where its answer's encoding says."""
     match = STATUS.match(str(encoding))
     return int(match.group(2)) if match and match.group(2) else None
 
 
 def session_config(
-    mode: Mode, listen: Sequence[str], connect: Sequence[str], file: str | os.PathLike[str] | None = None
+    mode: Mode, listen: Sequence[str], connect: Sequence[str], file: Union[str, os.PathLike, None] = None
 ) -> zenoh.Config:
     """A zenoh configuration with this mode and exactly these endpoints (none implied): the configuration file's
     (TLS, user/password, access control, ...) if any, else zenoh's defaults, with multicast scouting off and quick
@@ -164,7 +163,7 @@ def session_config(
     return config
 
 
-def open_session(config: zenoh.Config, file: str | os.PathLike[str] | None) -> zenoh.Session:
+def open_session(config: zenoh.Config, file: Union[str, os.PathLike, None]) -> zenoh.Session:
     """A zenoh session; ZenohConfigError naming the configuration file if zenoh cannot open one with it (e.g. a
     missing certificate or password dictionary)."""
     try:

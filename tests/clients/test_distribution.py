@@ -30,9 +30,11 @@ KINDS["r_gripper_controller/command"] = "Pr2GripperCommand"
 
 
 def minimum_python(*paths: Path) -> str:
-    """The minimum Python 3 version vermin computes for the code under `paths` (e.g. "3.8")."""
+    """The minimum Python 3 version vermin computes for the code under `paths` (e.g. "3.8"), annotations taken
+    as evaluated (pydantic and typer evaluate them at runtime) and `X | Y` unions detected."""
+    vermin = [str(Path(sys.executable).with_name("vermin")), "--no-tips", "--violations", "-t=3.8-"]
     result = subprocess.run(
-        [str(Path(sys.executable).with_name("vermin")), "--no-tips", "--violations", "-t=3.8-", *map(str, paths)],
+        [*vermin, "--eval-annotations", "--feature", "union-types", *map(str, paths)],
         capture_output=True,
         text=True,
         timeout=120,
