@@ -258,11 +258,13 @@ class Malformed:
     def __init__(self, key: str):
         self.key, self.count, self.first = key, 0, ""
 
-    def add(self, error: WireError) -> None:
+    def add(self, error: WireError) -> bool:
+        """Count one; whether it is the first (the one to report)."""
         self.count += 1
         if self.count == 1:
             self.first = str(error)
             logger.warning("%s (on %s; further malformed messages are only counted)", error, self.key)
+        return self.count == 1
 
     def __str__(self) -> str:
         return f"{self.count} malformed message(s) on {self.key}, the first: {self.first}" if self.count else ""

@@ -27,8 +27,9 @@ from typing import Any, Dict, Optional, Sequence
 from pydantic import ValidationError
 
 from clients import ros
-from clients.executor import ExecutionError, Keys, Motion, arm_model, prepare
+from clients.executor import ExecutionError, Keys, Malformed, Motion, arm_model, prepare
 from clients.messages import JointControllerState, JointState
+from clients.ros import WireError
 from clients.zenoh import ZenohClient
 from service.wire import PlanRequest
 
@@ -78,6 +79,7 @@ class Node:
         self.state: Optional[JointState] = None
         self.effort: Optional[float] = None
         self.busy = False
+        self.malformed = {name: Malformed(TOPICS[name]) for name in ("joint_states", "gripper_state")}
         self.publishers = {name: rospy.Publisher(TOPICS[name], kind, queue_size=1) for name, kind in self.types.items()}
         self.status = rospy.Publisher("~status", String, queue_size=10)
         rospy.Subscriber(TOPICS["joint_states"], RosJointState, self._on_joint_state)
@@ -98,15 +100,31 @@ class Node:
         message.serialize(buffer)
         return buffer.getvalue()
 
+    def _decode(self, name: str, message: Any, model: Any) -> Any:
+        """The message as `model`, or None: a malformed one is reported on ~status once, then only counted."""
+        try:
+            return ros.decode("ros1", self._bytes(message), model)
+        except WireError as error:
+            if self.malformed[name].add(error):
+                self.report(event="malformed", topic=TOPICS[name], reason=str(error))
+            return None
+
     def _on_joint_state(self, message: Any) -> None:
-        state = ros.decode("ros1", self._bytes(message), JointState)
-        with self.lock:
-            self.state = state
+        state = self._decode("joint_states", message, JointState)
+        if state is not None:
+            with self.lock:
+                self.state = state
 
     def _on_gripper_state(self, message: Any) -> None:
-        state = ros.decode("ros1", self._bytes(message), JointControllerState)
-        with self.lock:
-            self.effort = state.command
+        state = self._decode("gripper_state", message, JointControllerState)
+        if state is not None:
+            with self.lock:
+                self.effort = state.command
+
+    def _counted(self, name: str) -> str:
+        """` (N malformed message(s) on TOPIC, the first: ...)`, or nothing if none came."""
+        malformed = self.malformed[name]
+        return f" ({malformed})" if malformed.count else ""
 
     def _on_request(self, message: Any) -> None:
         try:
@@ -136,7 +154,7 @@ class Node:
         with self.lock:
             state = self.state
         if state is None:
-            raise ExecutionError(f"no joint state on {TOPICS['joint_states']} yet")
+            raise ExecutionError(f"no joint state on {TOPICS['joint_states']} yet" + self._counted("joint_states"))
         response = self.client.plan(request)
         problems = [] if response.plans else [response.reason or "no plan"]
         for candidate in response.plans:
@@ -157,7 +175,8 @@ class Node:
                 )
                 self.report(event="released", plan=candidate.rank)
             else:
-                self.report(event="kept", reason=f"no pull within {self.release.pull_timeout_s:g} s")
+                reason = f"no pull within {self.release.pull_timeout_s:g} s" + self._counted("gripper_state")
+                self.report(event="kept", reason=reason)
             return
         self.report(event="failed", reason="no executable plan: " + "; ".join(problems))
 

@@ -1,12 +1,17 @@
 """A stand-in for the PR2's controllers, run by Debian's Python with rospy against a real roscore:
 
-    /usr/bin/python3 tests/clients/ros1_controller.py REQUEST_JSON POSITIONS_JSON PULL_DELAY_S
+    /usr/bin/python3 tests/clients/ros1_controller.py REQUEST_JSON POSITIONS_JSON PULL_DELAY_S SCENARIO
 
 It publishes the arm's joint states (the joints of the PR2's right arm at POSITIONS) and the gripper controller's
-state (a steady effort, then, PULL_DELAY_S after the trajectory's end, the person's pull: 20 N more), sends REQUEST
-to `/handover_robot/request` once the node listens, records the trajectory, pose and gripper command it receives
-and the node's status lines, and prints them as one JSON line (after the gripper command and the node's report of
-it, or 90 s).
+state (a steady effort), sends REQUEST to `/handover_robot/request` once the node listens, records the trajectory,
+pose and gripper command it receives and the node's status lines, and prints them as one JSON line. SCENARIO:
+
+- `pull`: PULL_DELAY_S after the trajectory's end, the person's pull (20 N more on the gripper); it prints after
+  the gripper command and the node's report of it;
+- `keep`: first only malformed joint states (a name more than positions) for a second, then REQUEST; after the
+  node's refusal, well-formed states and REQUEST again, and no pull; it prints after the node keeps the object.
+
+It gives up after 90 s.
 """
 
 import json
@@ -27,13 +32,13 @@ JOINTS = ["r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joi
           "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint"]  # fmt: skip
 
 
-def main(request, positions, pull_delay_s):
+def main(request, positions, pull_delay_s, scenario):
     pr2 = {}
     for name in ("Pr2GripperCommand", "JointControllerState"):
         with open(MSG + name + ".msg") as file:
             pr2.update(genpy.dynamic.generate_dynamic("pr2_controllers_msgs/" + name, file.read() + "\n" + HEADER))
     rospy.init_node("pr2_stand_in")
-    seen = {"status": [], "pull_at": None}
+    seen = {"status": [], "pull_at": None, "malformed_published": 0}
     done = threading.Event()
 
     def on_trajectory(message):
@@ -59,25 +64,40 @@ def main(request, positions, pull_delay_s):
     deadline = time.monotonic() + 90
     while requests.get_num_connections() == 0 and time.monotonic() < deadline:
         time.sleep(0.05)
-    sent = False
-    while not done.is_set() and time.monotonic() < deadline and not rospy.is_shutdown():
+    sent, refused_at = 0, None
+
+    def events():
+        return [s["event"] for s in seen["status"]]
+
+    def finished():
+        return "kept" in events() if scenario == "keep" else done.is_set()
+
+    while not finished() and time.monotonic() < deadline and not rospy.is_shutdown():
         now = time.monotonic()
-        states.publish(JointState(name=["torso_lift_joint", *JOINTS], position=[0.2, *positions]))
+        if refused_at is None and "failed" in events():
+            refused_at = now
+        malformed = scenario == "keep" and refused_at is None
+        names = ["torso_lift_joint", *JOINTS, *(["r_gripper_joint"] if malformed else [])]
+        states.publish(JointState(name=names, position=[0.2, *positions]))
+        seen["malformed_published"] += malformed
         trajectory = seen.get("trajectory")
         end = trajectory and trajectory["received_at"] + trajectory["points"][-1]["time_from_start"]
-        pulled = bool(end) and now > end + pull_delay_s
+        pulled = scenario == "pull" and bool(end) and now > end + pull_delay_s
         if pulled and seen["pull_at"] is None:
             seen["pull_at"] = now
         gripper_state.publish(pr2["pr2_controllers_msgs/JointControllerState"](command=-30.0 + (20.0 if pulled else 0)))
-        if not sent and (seen["status"] or now > deadline - 85):  # the node's "ready" may come before we listen
+        listening = seen["status"] or now > deadline - 85  # the node's "ready" may come before we listen
+        first = sent == 0 and listening and (scenario == "pull" or seen["malformed_published"] >= 20)
+        again = sent == 1 and refused_at is not None and now > refused_at + 1.0  # the node has a good state by then
+        if first or again:
             requests.publish(String(data=request))
-            sent = True
+            sent += 1
         time.sleep(0.05)
     settle = time.monotonic() + 10  # the node reports the release after sending it: wait for that line too
-    while done.is_set() and "released" not in [s["event"] for s in seen["status"]] and time.monotonic() < settle:
+    while done.is_set() and "released" not in events() and time.monotonic() < settle:
         time.sleep(0.05)
     print(json.dumps(seen), flush=True)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], json.loads(sys.argv[2]), float(sys.argv[3]))
+    main(sys.argv[1], json.loads(sys.argv[2]), float(sys.argv[3]), sys.argv[4])

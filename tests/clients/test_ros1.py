@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -18,9 +19,10 @@ from clients.executor import OPEN
 from clients.ros1_node import PACKAGE
 from tests.clients.decoders import DEBIAN_PYTHON
 from tests.test_layout import ROOT
-from tests.zenoh_live import TINY_PLAN, free_port
+from tests.zenoh_live import TINY_PLAN, Planner, free_port
 
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
+PULL_DELAY_S = 1.5
 
 
 @pytest.fixture(scope="module")
@@ -41,28 +43,32 @@ def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]
         core.wait(30)
 
 
-def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, shared_planner):
-    pull_delay = 1.5
+def hand_over(ros_env: dict[str, str], planner: Planner, scenario: str, pull_timeout_s: float) -> tuple[dict, str]:
+    """The node started by roslaunch beside the stand-in in `scenario`: what the stand-in saw, and the node's output."""
     # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package on ROS_PACKAGE_PATH, and the Python
     # with the client distribution first on PATH (the node's script runs `python3`).
     env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": PACKAGE}
     env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
     node = subprocess.Popen(
-        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={shared_planner.endpoint}",
-         "velocity_scale:=1.0", "pull_effort:=5", "pull_timeout:=20"],
+        ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={planner.endpoint}",
+         "velocity_scale:=1.0", "pull_effort:=5", f"pull_timeout:={pull_timeout_s}"],
         env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
         stand_in = subprocess.run(
             [DEBIAN_PYTHON, "tests/clients/ros1_controller.py", json.dumps(TINY_PLAN), json.dumps(REST),
-             str(pull_delay)],
+             str(PULL_DELAY_S), scenario],
             env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=120,
         )  # fmt: skip
     finally:
         node.terminate()
         output, _ = node.communicate(timeout=30)
     assert stand_in.returncode == 0, stand_in.stderr
-    seen = json.loads(stand_in.stdout.splitlines()[-1])
+    return json.loads(stand_in.stdout.splitlines()[-1]), output
+
+
+def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, shared_planner):
+    seen, output = hand_over(ros_env, shared_planner, "pull", pull_timeout_s=20)
     events = [s["event"] for s in seen["status"]]
     assert "gripper" in seen, (events, seen["status"], output[-3000:])
     trajectory = seen["trajectory"]
@@ -74,3 +80,17 @@ def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ro
         "the gripper opened before the pull"
     )
     assert events[-2:] == ["moving", "released"]
+
+
+def test_malformed_joint_states_are_reported_once_and_without_a_pull_the_gripper_stays_closed(ros_env, shared_planner):
+    seen, output = hand_over(ros_env, shared_planner, "keep", pull_timeout_s=2)
+    status = seen["status"]
+    events = [s["event"] for s in status]
+    assert events[-3:] == ["failed", "moving", "kept"], (status, output[-3000:])
+    malformed = [s for s in status if s["event"] == "malformed"]
+    assert seen["malformed_published"] >= 20 and len(malformed) == 1, (seen["malformed_published"], status)
+    assert malformed[0]["topic"] == "/joint_states" and "9 names but 8 positions" in malformed[0]["reason"]
+    failed = status[events.index("failed")]["reason"]
+    counted = re.search(r"no joint state on /joint_states yet \((\d+) malformed message\(s\) on /joint_states", failed)
+    assert counted and int(counted.group(1)) > 1, failed
+    assert status[-1]["reason"] == "no pull within 2 s" and "gripper" not in seen and "trajectory" in seen
