@@ -1,7 +1,8 @@
 """The client distribution (`clients/pyproject.toml`, `handover-clients`): the minimum Python of its code, its
-dependencies, and a fresh virtual environment of the newest Python here with only it installed, which plans against
-a running planner in every wire format; the payloads it writes decode, by decoders other than rosbags, to the values
-of the JSON form."""
+dependencies, and fresh virtual environments with only it installed (the newest Python here, and the oldest it allows
+with the releases pip picks there and with its dependencies' lower bounds), each of which plans against a running
+planner in every wire format; the payloads they write decode, by decoders other than rosbags, to the values of the
+JSON form."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from packaging.requirements import Requirement
 
 from clients import ros
 from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
@@ -58,32 +60,64 @@ def test_its_dependencies_are_the_base_groups_and_none_of_the_planners():
     assert not names(CLIENTS["dependencies"]) & FORBIDDEN
 
 
-def newest_python() -> Path:
-    """The newest CPython here: this one or one of pyenv's."""
+def pythons() -> dict[tuple[int, int], Path]:
+    """The CPythons here by version: this one and pyenv's."""
     found = {tuple(sys.version_info[:2]): Path(sys.executable)}
     for python in (Path.home() / ".pyenv" / "versions").glob("3.*/bin/python3"):
-        version = tuple(int(part) for part in python.parents[1].name.split(".")[:2])
-        found[version] = python
-    return found[max(found)]
+        found[tuple(int(part) for part in python.parents[1].name.split(".")[:2])] = python
+    return found
 
 
-@pytest.fixture(scope="module")
-def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh venv of the newest Python with the client distribution built from a copy of its sources."""
-    top = tmp_path_factory.mktemp("distribution")
+OLDEST = tuple(int(part) for part in CLIENTS["requires-python"].removeprefix(">=").split("."))
+
+
+def python_of(which: str) -> Path:
+    """The newest CPython here, or the oldest the distribution allows (ROS Noetic's Python 3.8, from pyenv)."""
+    found = pythons()
+    if which == "newest":
+        return found[max(found)]
+    assert OLDEST in found, f"no Python {OLDEST} here (pyenv's ~/.pyenv/versions/{'.'.join(map(str, OLDEST))}.*)"
+    return found[OLDEST]
+
+
+def lower_bounds(python_version: str) -> list[str]:
+    """Constraints holding each dependency that applies on `python_version` to its lower bound (`>=X` -> `==X`)."""
+    constraints = []
+    for text in CLIENTS["dependencies"]:
+        requirement = Requirement(text)
+        if requirement.marker is None or requirement.marker.evaluate({"python_version": python_version}):
+            (low,) = [s.version for s in requirement.specifier if s.operator == ">="]
+            constraints.append(f"{requirement.name}=={low}")
+    return constraints
+
+
+# The venvs: the newest Python with the newest releases; the oldest allowed Python with the releases pip picks
+# there (what a PR2 owner gets), and with the oldest releases the dependencies allow.
+VENVS = {"newest": ("newest", False), "oldest": ("oldest", False), "oldest-lowest": ("oldest", True)}
+
+
+@pytest.fixture(scope="module", params=list(VENVS))
+def venv(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv with the client distribution built from a copy of its sources (see VENVS)."""
+    which, lowest = VENVS[request.param]
+    top = tmp_path_factory.mktemp(f"distribution-{request.param}")
     source = top / "source"
     shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
     shutil.copytree(
         ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
     )
     env = top / "venv"
-    subprocess.run([str(newest_python()), "-m", "venv", str(env)], check=True, timeout=120)
+    subprocess.run([str(python_of(which)), "-m", "venv", str(env)], check=True, timeout=120)
     pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    if lowest:
+        constraints = top / "lowest.txt"
+        constraints.write_text("\n".join(lower_bounds(".".join(map(str, OLDEST)))) + "\n")
+        pip += ["--constraint", str(constraints)]
     subprocess.run([*pip, str(source / "clients")], check=True, timeout=600)
     return env
 
 
-def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
+def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path, request):
     script = (
         "import json, os, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http,"
         " clients.ros,"
@@ -97,13 +131,14 @@ def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
     result = subprocess.run([python, "-c", script], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     found = json.loads(result.stdout)
-    newest = subprocess.run(
-        [str(newest_python()), "-c", "import sys; print(list(sys.version_info[:2]))"],
+    which = VENVS[request.node.callspec.params["venv"]][0]
+    expected = subprocess.run(
+        [str(python_of(which)), "-c", "import sys; print(list(sys.version_info[:2]))"],
         capture_output=True,
         text=True,
         timeout=60,
     )
-    assert found["version"] == json.loads(newest.stdout)
+    assert found["version"] == json.loads(expected.stdout)
     assert found["clients"].startswith(str(venv)) and found["node"] and found["launch"]
     assert "handover-clients" in found["installed"] and "handover-planner" not in found["installed"]
     assert not FORBIDDEN & set(found["installed"]) and "torch" not in found["modules"]
