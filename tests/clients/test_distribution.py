@@ -8,21 +8,18 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
-from packaging.requirements import Requirement
 
 from clients import ros
 from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
+from tests.clients.venvs import CLIENTS, VENVS, python_of
 from tests.test_layout import ROOT
 from tests.test_packaging import GROUPS, names
 
-CLIENTS = tomllib.loads((ROOT / "clients" / "pyproject.toml").read_text())["project"]
 FORBIDDEN = {"torch", "pytorch-kinematics", "scipy", "matplotlib", "fastapi", "uvicorn"}
 REST = ["-0.5", "0.3", "-1.0", "-1.2", "0.5", "-0.8", "0.2"]
 TINY = ["--object", "mug", "-g", "shelf_right_upright", "--resolution", "0.05", "1.0", "--region", "1", "1", "2"]
@@ -60,61 +57,9 @@ def test_its_dependencies_are_the_base_groups_and_none_of_the_planners():
     assert not names(CLIENTS["dependencies"]) & FORBIDDEN
 
 
-def pythons() -> dict[tuple[int, int], Path]:
-    """The CPythons here by version: this one and pyenv's."""
-    found = {tuple(sys.version_info[:2]): Path(sys.executable)}
-    for python in (Path.home() / ".pyenv" / "versions").glob("3.*/bin/python3"):
-        found[tuple(int(part) for part in python.parents[1].name.split(".")[:2])] = python
-    return found
-
-
-OLDEST = tuple(int(part) for part in CLIENTS["requires-python"].removeprefix(">=").split("."))
-
-
-def python_of(which: str) -> Path:
-    """The newest CPython here, or the oldest the distribution allows (ROS Noetic's Python 3.8, from pyenv)."""
-    found = pythons()
-    if which == "newest":
-        return found[max(found)]
-    assert OLDEST in found, f"no Python {OLDEST} here (pyenv's ~/.pyenv/versions/{'.'.join(map(str, OLDEST))}.*)"
-    return found[OLDEST]
-
-
-def lower_bounds(python_version: str) -> list[str]:
-    """Constraints holding each dependency that applies on `python_version` to its lower bound (`>=X` -> `==X`)."""
-    constraints = []
-    for text in CLIENTS["dependencies"]:
-        requirement = Requirement(text)
-        if requirement.marker is None or requirement.marker.evaluate({"python_version": python_version}):
-            (low,) = [s.version for s in requirement.specifier if s.operator == ">="]
-            constraints.append(f"{requirement.name}=={low}")
-    return constraints
-
-
-# The venvs: the newest Python with the newest releases; the oldest allowed Python with the releases pip picks
-# there (what a PR2 owner gets), and with the oldest releases the dependencies allow.
-VENVS = {"newest": ("newest", False), "oldest": ("oldest", False), "oldest-lowest": ("oldest", True)}
-
-
 @pytest.fixture(scope="module", params=list(VENVS))
-def venv(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh venv with the client distribution built from a copy of its sources (see VENVS)."""
-    which, lowest = VENVS[request.param]
-    top = tmp_path_factory.mktemp(f"distribution-{request.param}")
-    source = top / "source"
-    shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
-    shutil.copytree(
-        ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    env = top / "venv"
-    subprocess.run([str(python_of(which)), "-m", "venv", str(env)], check=True, timeout=120)
-    pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
-    if lowest:
-        constraints = top / "lowest.txt"
-        constraints.write_text("\n".join(lower_bounds(".".join(map(str, OLDEST)))) + "\n")
-        pip += ["--constraint", str(constraints)]
-    subprocess.run([*pip, str(source / "clients")], check=True, timeout=600)
-    return env
+def venv(request: pytest.FixtureRequest, client_venv) -> Path:
+    return client_venv(request.param)
 
 
 def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path, request):

@@ -16,13 +16,13 @@ from pathlib import Path
 import pytest
 
 from clients.executor import OPEN
-from clients.ros1_node import PACKAGE
 from tests.clients.decoders import DEBIAN_PYTHON
 from tests.test_layout import ROOT
 from tests.zenoh_live import TINY_PLAN, Planner, free_port
 
 REST = [-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2]
 PULL_DELAY_S = 1.5
+PYTHON = Path(sys.executable)
 
 
 @pytest.fixture(scope="module")
@@ -43,12 +43,19 @@ def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]
         core.wait(30)
 
 
-def hand_over(ros_env: dict[str, str], planner: Planner, scenario: str, pull_timeout_s: float) -> tuple[dict, str]:
-    """The node started by roslaunch beside the stand-in in `scenario`: what the stand-in saw, and the node's output."""
-    # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package on ROS_PACKAGE_PATH, and the Python
-    # with the client distribution first on PATH (the node's script runs `python3`).
-    env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": PACKAGE}
-    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
+def hand_over(
+    ros_env: dict[str, str], planner: Planner, scenario: str, pull_timeout_s: float, python: Path = PYTHON
+) -> tuple[dict, str]:
+    """The node, run by `python`'s environment and started by roslaunch, beside the stand-in in `scenario`: what
+    the stand-in saw, and the node's output."""
+    # As on a robot: ROS's Python libraries on PYTHONPATH, the node's package (of `python`'s client distribution)
+    # on ROS_PACKAGE_PATH, and that Python first on PATH (the node's script runs `python3`).
+    package = subprocess.run(
+        [str(python), "-c", "import clients.ros1_node as n; print(n.PACKAGE)"],
+        cwd="/", capture_output=True, text=True, check=True, timeout=60,
+    ).stdout.strip()  # fmt: skip
+    env = {**ros_env, "PYTHONPATH": "/usr/lib/python3/dist-packages", "ROS_PACKAGE_PATH": package}
+    env["PATH"] = f"{python.parent}:{env['PATH']}"
     node = subprocess.Popen(
         ["roslaunch", "handover_clients", "handover_robot.launch", f"connect:={planner.endpoint}",
          "velocity_scale:=1.0", "pull_effort:=5", f"pull_timeout:={pull_timeout_s}"],
@@ -67,8 +74,14 @@ def hand_over(ros_env: dict[str, str], planner: Planner, scenario: str, pull_tim
     return json.loads(stand_in.stdout.splitlines()[-1]), output
 
 
-def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(ros_env, shared_planner):
-    seen, output = hand_over(ros_env, shared_planner, "pull", pull_timeout_s=20)
+@pytest.mark.parametrize("where", ["this venv", "oldest"])
+def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(
+    ros_env, shared_planner, client_venv, where
+):
+    """The node on this venv's Python, and on the oldest Python the client distribution allows (ROS Noetic's 3.8,
+    with Debian's rospy), in a venv of only that distribution."""
+    python = PYTHON if where == "this venv" else client_venv(where) / "bin" / "python3"
+    seen, output = hand_over(ros_env, shared_planner, "pull", pull_timeout_s=20, python=python)
     events = [s["event"] for s in seen["status"]]
     assert "gripper" in seen, (events, seen["status"], output[-3000:])
     trajectory = seen["trajectory"]
