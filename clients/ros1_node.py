@@ -9,7 +9,8 @@
   Pr2GripperCommand) only when the person pulls: when the effort the gripper's controller reports on
   `/r_gripper_controller/state` (pr2_controllers_msgs/JointControllerState `command`) departs from its value at
   arrival by more than `pull_effort` newtons; without a pull within `pull_timeout_s`, the gripper stays closed;
-- reports each step on `~status` (std_msgs/String, JSON lines).
+- reports each step on `~status` (std_msgs/String, JSON lines), and a malformed incoming message once per topic
+  (later ones are counted, and the count given where a handover fails or keeps the object for want of them).
 
 Messages are built once, by `clients.executor` and `clients.ros` (ROS 1 serialisation), and handed to rospy as
 bytes; pr2_controllers_msgs comes from the .msg files beside `clients.ros` (genpy), so no PR2 package is needed.
