@@ -22,7 +22,9 @@ ALLOWED = {
     "service.runtime": {"kinematics", "service.errors", "service.core", "service.wire"},
     "service.http": {"kinematics", "service.errors", "service.runtime", "service.wire"},
     "service.zenoh": {"service.errors", "service.runtime", "service.wire"},
-    "service.studies": {"kinematics", "service.core", "service.runtime", "service.wire"},
+    # Where a batch's and the studies' tasks run (local processes or Ray), and `handover batch` itself.
+    "service.batch": {"service.errors", "service.runtime", "service.wire"},
+    "service.studies": {"kinematics", "service.core", "service.runtime", "service.wire", "service.batch"},
     # The viewer plans through the runtime or over HTTP (clients); only the CLI imports it, never the server.
     "service.viewer": {
         "kinematics",
@@ -41,6 +43,7 @@ ALLOWED = {
         "service.wire",
         "service.http",
         "service.zenoh",
+        "service.batch",
         "service.studies",
         "service.viewer",
     },
@@ -54,6 +57,7 @@ FORBIDDEN = {
     "service.core": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
     "service.wire": (WEB - {"zenoh"}) | {"torch", "numpy", "pytorch_kinematics", "yaml", "scipy", "matplotlib"},
     "service.runtime": {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "scipy", "matplotlib"},
+    "service.batch": WEB | {"scipy", "matplotlib"},
     "service.viewer": {"fastapi", "starlette", "uvicorn", "zenoh", "prometheus_client"},
     "clients": {"torch", "pytorch_kinematics", "scipy", "matplotlib", "fastapi", "uvicorn", "yaml"},
 }

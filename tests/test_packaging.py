@@ -29,6 +29,7 @@ INSTALLS = {
         },
         ("base", "server"),
     ),
+    "ray": ({"service.batch"}, ("base", "server", "ray")),
     "studies": ({"service.studies"}, ("base", "server", "studies")),
     "viewer": ({"service.viewer"}, ("base", "server", "studies", "viewer")),
 }

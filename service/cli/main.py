@@ -1,4 +1,4 @@
-"""The `handover` command line: serve, plan in-process, list objects, print URDFs, run the studies."""
+"""The `handover` command line: serve, plan in-process or in batches, list objects, print URDFs, run the studies."""
 
 from __future__ import annotations
 
@@ -9,7 +9,19 @@ from typing import Annotated
 
 import typer
 
-from service.cli.options import Goals, Orientations, Region, Resolution, Seed, TopK, set_fields
+from service.cli.options import (
+    Goals,
+    Orientations,
+    Processes,
+    Ray,
+    Region,
+    Resolution,
+    Seed,
+    TopK,
+    TorchThreads,
+    engine,
+    set_fields,
+)
 from service.cli.studies import study_app
 from service.runtime.settings import ComputeSettings, HttpSettings, ZenohSettings
 from service.wire import Metric, PersonSpec, PlanRequest, RobotSpec, Side
@@ -168,6 +180,34 @@ def plan(
 
         plan_figure(request, response.plans[0]).savefig(plot, dpi=110, bbox_inches="tight")
         typer.echo(f"plot: {plot}", err=as_json)
+
+
+@app.command()
+def batch(
+    requests: Annotated[
+        Path, typer.Argument(metavar="REQUESTS", help="JSON Lines: one {'id', 'plan' or 'evaluate'} a line.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="JSON Lines results, appended to and resumed.")],
+    processes: Processes = None,
+    ray: Ray = None,
+    torch_threads: TorchThreads = None,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")] = True,
+) -> None:
+    """Plan and evaluate many requests (docs/batch.md): one result record a line in --out, tagged with the
+    request's id; requests already answered there are skipped, bad lines recorded with their errors."""
+    from service.runtime.threads import configure
+
+    configure()  # before the planner loads torch, should this process plan
+    from service.batch.engine import EngineError
+    from service.batch.files import BatchFileError
+    from service.batch.runner import run_batch
+
+    try:
+        summary = run_batch(requests, out, engine(processes, ray, torch_threads), progress)
+    except (BatchFileError, EngineError) as error:
+        typer.echo(f"Error: {error}", err=True)
+        raise typer.Exit(1) from error
+    typer.echo(f"{out}: {summary.text()}", err=True)
 
 
 @app.command()

@@ -6,6 +6,7 @@ from typing import Annotated, Any
 
 import typer
 
+from service.batch.engine import Engine, EngineError
 from service.wire import PlanRequest, ProblemSpec, RegionSpec
 from service.wire.fields import RESOLUTION_DEFAULT, help_of
 
@@ -23,3 +24,30 @@ Seed = Annotated[int | None, typer.Option(help=help_of(ProblemSpec, "seed"))]
 def set_fields(**values: Any) -> dict[str, Any]:
     """The options given (not None), as request fields: the wire defaults stand for the rest."""
     return {k: v for k, v in values.items() if v is not None}
+
+
+Processes = Annotated[
+    int | None, typer.Option(min=1, help="Local worker processes (default: every core); 1 runs in this process.")
+]
+Ray = Annotated[
+    str | None,
+    typer.Option(
+        "--ray",
+        metavar="ADDRESS",
+        help="Run on this Ray cluster instead: 'auto' (the cluster of this machine), HOST:6379 or ray://HOST:10001.",
+    ),
+]
+TorchThreads = Annotated[
+    int | None,
+    typer.Option(min=1, help="Torch threads of each task (default: cores / processes; 1 CPU a task on Ray)."),
+]
+
+
+def engine(processes: int | None, ray: str | None, torch_threads: int | None) -> Engine:
+    """Where the tasks of a batch or a study run."""
+    try:
+        chosen = Engine(processes=processes, ray=ray, torch_threads=torch_threads)
+        chosen.connect()
+    except EngineError as error:
+        raise typer.BadParameter(str(error), param_hint="'--ray'" if ray else None) from error
+    return chosen

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from service.cli.options import Orientations, Resolution, Seed, set_fields
+from service.cli.options import Orientations, Processes, Ray, Resolution, Seed, TorchThreads, engine, set_fields
 from service.wire import PlanRequest
 
 study_app = typer.Typer(help="Reproduce the paper's studies as report folders.", no_args_is_help=True)
@@ -15,7 +15,7 @@ study_app = typer.Typer(help="Reproduce the paper's studies as report folders.",
 
 @study_app.callback()
 def threads() -> None:
-    """Every study plans in this process: the thread policy of a process that plans, before torch loads."""
+    """A study may plan in this process: the thread policy of a process that plans, before torch loads."""
     from service.runtime.threads import configure
 
     configure()
@@ -41,11 +41,16 @@ def case(
     orientations: Orientations = None,
     resolution: Resolution = None,
     seed: Seed = None,
+    processes: Processes = None,
+    ray: Ray = None,
+    torch_threads: TorchThreads = None,
 ) -> None:
-    """The two case studies (Figs. 2 and 3): the mug without a goal and with one, for each metric."""
+    """The two case studies (Figs. 2 and 3): the mug without a goal and with one, for each metric (the two
+    cases run in parallel)."""
     from service.studies.case import run_case_studies
 
-    path = run_case_studies(out or Path("reports/case"), _request(orientations, resolution, seed), goal)
+    request = _request(orientations, resolution, seed)
+    path = run_case_studies(out or Path("reports/case"), request, goal, engine(processes, ray, torch_threads))
     typer.echo(f"report: {path}")
 
 
@@ -57,12 +62,22 @@ def simulation(
     orientations: Orientations = None,
     resolution: Resolution = None,
     seed: Seed = None,
+    processes: Processes = None,
+    ray: Ray = None,
+    torch_threads: TorchThreads = None,
 ) -> None:
-    """3 metrics x 4 objects x 5 goals: expected total cost, ANOVA, Tukey HSD, ratios, Figs. 4 and 5."""
+    """3 metrics x 4 objects x 5 goals: expected total cost, ANOVA, Tukey HSD, ratios, Figs. 4 and 5 (the
+    conditions run in parallel)."""
     from service.studies.simulation import run_simulation_study
 
     request = _request(orientations, resolution, seed)
-    path = run_simulation_study(out or Path("reports/simulation"), request, objects, goals_per_object)
+    path = run_simulation_study(
+        out or Path("reports/simulation"),
+        request,
+        objects,
+        goals_per_object,
+        engine=engine(processes, ray, torch_threads),
+    )
     typer.echo(f"report: {path}")
 
 
@@ -74,11 +89,16 @@ def users(
     orientations: Orientations = None,
     resolution: Resolution = None,
     seed: Seed = None,
+    processes: Processes = None,
+    ray: Ray = None,
+    torch_threads: TorchThreads = None,
 ) -> None:
     """The user study's OM1-OM4 (Tables 2 and 3) with simulated myopic and goal-aware people (the seed also
-    draws the people)."""
+    draws the people; the goals run in parallel)."""
     from service.studies.users import run_user_study
 
     request = _request(orientations, resolution, seed)
-    path = run_user_study(out or Path("reports/users"), request, people, goals)
+    path = run_user_study(
+        out or Path("reports/users"), request, people, goals, engine=engine(processes, ray, torch_threads)
+    )
     typer.echo(f"report: {path}")

@@ -8,6 +8,7 @@ from pathlib import Path
 import torch
 from matplotlib.figure import Figure
 
+from service.batch.engine import Engine
 from service.core.planner import Search, search
 from service.core.problem import Problem
 from service.runtime.planning import select_plans
@@ -21,7 +22,7 @@ from service.studies.drawing import (
     scene_axes,
     scene_legend,
 )
-from service.studies.report import Report
+from service.studies.report import Report, png
 from service.wire import Plan, PlanRequest, Shape
 
 METRICS = ("feasibility", "average", "expected")
@@ -68,13 +69,9 @@ def _best_goal_configuration(scored: Search, grasp_index: int) -> tuple[list[flo
     return solutions.q[grasp_index, goal, n].tolist(), goal
 
 
-def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str = "rack_front_upside_down") -> Path:
-    """Write the two case studies' report into `folder`; `request` sets the object and search (no goals)."""
-    request = request or PlanRequest(object="mug")
-    report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
+def without_goal(request: PlanRequest) -> tuple[list[dict], bytes]:
+    """Case 1 (Fig. 2): each metric's plan without a goal, as table rows and the figure's PNG."""
     shapes = object_spec(request).shapes
-
-    # Case 1: no goal (Fig. 2).
     problem = build_problem(request.model_copy(update={"goals": []}))
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
@@ -109,16 +106,12 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             figure.add_subplot(3, 3, 3 * row + 3), plan.histogram, f"E[C] = {plan.expected_total_cost:.3f}", cost_range
         )
     scene_legend(figure)
-    report.text("## Case 1: handover without a goal (Fig. 2)")
-    report.table([_summary(m, plans[m][0]) for m in METRICS], "case_no_goal")
-    report.figure(
-        figure,
-        "case_no_goal",
-        "Most probable and riskiest configurations, and every available "
-        "configuration's cost, for the plan each metric chooses (no goal)",
-    )
+    return [_summary(m, plans[m][0]) for m in METRICS], png(figure)
 
-    # Case 2: with a goal (Fig. 3).
+
+def with_goal(request: PlanRequest, goal: str) -> tuple[list[dict], bytes]:
+    """Case 2 (Fig. 3): each metric's plan with `goal`, as table rows and the figure's PNG."""
+    shapes = object_spec(request).shapes
     problem = build_problem(request.model_copy(update={"goals": [goal]}))
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
@@ -162,10 +155,41 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
         bars.tick_params(axis="y", labelsize=7)
         rows.append(_summary(metric, plan))
     scene_legend(figure)
-    report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
-    report.table(rows, "case_with_goal")
-    report.figure(
+    return rows, png(figure)
+
+
+def case(task: tuple[PlanRequest, str | None]) -> tuple[list[dict], bytes]:
+    """One case study, (request, goal): without a goal when `goal` is None."""
+    request, goal = task
+    return without_goal(request) if goal is None else with_goal(request, goal)
+
+
+def run_case_studies(
+    folder: Path,
+    request: PlanRequest | None = None,
+    goal: str = "rack_front_upside_down",
+    engine: Engine | None = None,
+    progress: bool = True,
+) -> Path:
+    """Write the two case studies' report into `folder`; `request` sets the object and search (no goals). The
+    two cases are tasks of `engine` (default: local processes on every core)."""
+    request = request or PlanRequest(object="mug")
+    report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
+    (rows, figure), (goal_rows, goal_figure) = (engine or Engine()).map(
+        case, [(request, None), (request, goal)], "case studies", progress
+    )
+    report.text("## Case 1: handover without a goal (Fig. 2)")
+    report.table(rows, "case_no_goal")
+    report.image(
         figure,
+        "case_no_goal",
+        "Most probable and riskiest configurations, and every available "
+        "configuration's cost, for the plan each metric chooses (no goal)",
+    )
+    report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
+    report.table(goal_rows, "case_with_goal")
+    report.image(
+        goal_figure,
         "case_with_goal",
         "The most probable handover configuration, the cheapest goal "
         "configuration of its grasp, and each likely grasp's expected handover and goal cost",

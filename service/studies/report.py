@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,8 +28,12 @@ class Report:
         self.lines.extend([*lines, ""])
 
     def figure(self, figure: Figure, name: str, caption: str) -> Path:
+        return self.image(png(figure), name, caption)
+
+    def image(self, data: bytes, name: str, caption: str) -> Path:
+        """A figure drawn elsewhere (a study's task, in another process), as PNG bytes."""
         path = self.folder / f"{name}.png"
-        figure.savefig(path, dpi=110, bbox_inches="tight")
+        path.write_bytes(data)
         self.text(f"![{caption}]({path.name})", f"*{caption}*")
         return path
 
@@ -50,6 +55,13 @@ class Report:
         parameters = ["## Parameters", "", "```json", json.dumps(self.parameters, indent=2), "```", ""]
         path.write_text("\n".join([f"# {self.title}", "", *parameters, *self.lines]))
         return path
+
+
+def png(figure: Figure) -> bytes:
+    """A figure as the PNG every report holds."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    return buffer.getvalue()
 
 
 def markdown_table(rows: list[dict[str, Any]], digits: int = 3) -> list[str]:

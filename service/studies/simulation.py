@@ -13,9 +13,9 @@ from pathlib import Path
 
 import torch
 from matplotlib.figure import Figure
-from rich.progress import Progress
 from scipy import stats
 
+from service.batch.engine import Engine
 from service.core.planner import search
 from service.runtime.catalog import builtin_names, builtin_object
 from service.runtime.planning import select_plans
@@ -35,35 +35,40 @@ BASELINES = ("feasibility", "average", "average_pooled")
 PAPER_RATIOS = {"feasibility": 3.0, "average": 2.0, "average_pooled": 2.0}
 
 
-def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | None, progress: bool) -> list[dict]:
-    """One row per (object, goal, metric): the expected costs of the metric's best reachable plan."""
-    conditions = [(name, g.name) for name in objects for g in builtin_object(name).goals[:goals_per_object]]
+def condition(task: tuple[PlanRequest, str, str]) -> list[dict]:
+    """One condition, (request, object, goal): a row per planned metric with the costs of its best reachable
+    plan."""
+    request, name, goal = task
+    problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
+    scored = search(problem, region(request.region))
     rows = []
-    with Progress(disable=not progress, transient=True) as bar:
-        task = bar.add_task("simulation study", total=len(conditions))
-        for name, goal in conditions:
-            problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
-            scored = search(problem, region(request.region))
-            for metric in PLANNED:
-                response = select_plans(problem, scored, metric, top_k=1)
-                plan = response.plans[0] if response.plans else None
-                rows.append(
-                    {
-                        "object": name,
-                        "goal": goal,
-                        "metric": metric,
-                        "expected_total_cost": plan.expected_total_cost if plan else math.nan,
-                        "expected_handover_cost": plan.expected_handover_cost if plan else math.nan,
-                        "expected_goal_cost": plan.expected_goal_cost if plan else math.nan,
-                        "feasibility": plan.scores.feasibility if plan else math.nan,
-                        "average_cost": plan.scores.average_cost if plan else math.nan,
-                        "robot_grasp": plan.robot_grasp if plan else "",
-                        "likeliest_grasp": plan.grasp_distribution[0].grasp if plan else "",
-                        "skipped_unreachable": response.skipped_unreachable,
-                    }
-                )
-            bar.advance(task)
+    for metric in PLANNED:
+        response = select_plans(problem, scored, metric, top_k=1)
+        plan = response.plans[0] if response.plans else None
+        rows.append(
+            {
+                "object": name,
+                "goal": goal,
+                "metric": metric,
+                "expected_total_cost": plan.expected_total_cost if plan else math.nan,
+                "expected_handover_cost": plan.expected_handover_cost if plan else math.nan,
+                "expected_goal_cost": plan.expected_goal_cost if plan else math.nan,
+                "feasibility": plan.scores.feasibility if plan else math.nan,
+                "average_cost": plan.scores.average_cost if plan else math.nan,
+                "robot_grasp": plan.robot_grasp if plan else "",
+                "likeliest_grasp": plan.grasp_distribution[0].grasp if plan else "",
+                "skipped_unreachable": response.skipped_unreachable,
+            }
+        )
     return rows
+
+
+def simulate(
+    request: PlanRequest, objects: list[str], goals_per_object: int | None, engine: Engine, progress: bool
+) -> list[dict]:
+    """One row per (object, goal, metric), in that order: each condition a task of `engine`."""
+    tasks = [(request, name, g.name) for name in objects for g in builtin_object(name).goals[:goals_per_object]]
+    return [row for rows in engine.map(condition, tasks, "simulation study", progress) for row in rows]
 
 
 def analyse(rows: list[dict]) -> dict:
@@ -145,13 +150,15 @@ def run_simulation_study(
     objects: list[str] | None = None,
     goals_per_object: int | None = None,
     progress: bool = True,
+    engine: Engine | None = None,
 ) -> Path:
-    """Write the simulation study's report into `folder`."""
+    """Write the simulation study's report into `folder`; its conditions run on `engine` (default: local
+    processes on every core)."""
     request = request or PlanRequest(object="mug")
     objects = objects or list(builtin_names())
     parameters = {"request": request.model_dump(mode="json"), "objects": objects, "goals_per_object": goals_per_object}
     report = Report(folder, "Simulation study", parameters)
-    rows = simulate(request, objects, goals_per_object, progress)
+    rows = simulate(request, objects, goals_per_object, engine or Engine(), progress)
     result = analyse(rows)
     report.text(
         f"{result['conditions']} (object, goal) conditions x 3 metrics (and the pooled reading of the average-cost "

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy
 import torch
 from matplotlib.figure import Figure
-from rich.progress import Progress
 from scipy import stats
 
+from service.batch.engine import Engine
 from service.core.conflicts import free_grasps
 from service.core.metrics import goal_costs
 from service.core.planner import Grasps, search, select
@@ -115,88 +116,88 @@ def _choose(
     return choice // valid.shape[1]
 
 
+def choice_seed(seed: int, goal_index: int) -> int:
+    """The seed of the simulated people's choices at a goal: a stream of its own per goal (NumPy's
+    SeedSequence of the request's seed and the goal's index), so that no goal's draws depend on the others' or
+    on where and in which order the goals run."""
+    return int(numpy.random.SeedSequence((seed, goal_index)).generate_state(1, numpy.uint64)[0])
+
+
+def goal_rows(task: tuple[PlanRequest, str, int, int]) -> list[dict]:
+    """One goal of the study, (request, goal, its index, people): a row per (metric, knowledge, person) who
+    took a grasp, with the TSR they took and its objective measures."""
+    request, goal, goal_index, people = task
+    base = build_problem(request.model_copy(update={"goals": []}))
+    crowd = population(people, request.seed, base.person)
+    generator = torch.Generator().manual_seed(choice_seed(request.seed, goal_index))
+    at_goal = request.model_copy(update={"goals": [goal]})
+    model = build_problem(at_goal)
+    scored = search(model, region(request.region))
+    assert scored.goals is not None
+    grasps = scored.grasps
+    goal_cost = scored.goals.solutions.cost[:, 0].double()  # [K, N] at this goal, the model's person
+    goal_valid = scored.goals.solutions.valid[:, 0]
+    tsr = grasps.human.tsr_index
+    own_goal, own_problem = {}, {}
+    for i, person in enumerate(crowd):
+        own_problem[i] = build_problem(as_request(at_goal, person))
+        solutions = solve_person(own_problem[i], model.goals, grasps.human.object_T_grasp)
+        own_goal[i] = goal_costs(
+            solutions.cost[0].double()[:, None],
+            solutions.valid[0][:, None],
+            person.rationality,
+            model.regrasp_penalty,
+        ).expected
+    rows = []
+    for metric in METRICS:
+        ranked = select(model, scored, metric, top_k=1).ranked
+        if not ranked:
+            continue
+        world_T_object, object_T_tool = ranked[0].detail.world_T_object, ranked[0].detail.object_T_tool
+        free = free_grasps(grasps.human.object_T_grasp, object_T_tool[None], base.person.arm.hand, model.clearance)[
+            :, 0
+        ]
+        feasible = solve_person(model, world_T_object[None], grasps.human.object_T_grasp).valid[0].any(-1)
+        feasible &= free
+        for knowledge in KNOWLEDGE:
+            for i, person in enumerate(crowd):
+                k = _choose(
+                    person, own_problem[i], grasps, world_T_object, object_T_tool, own_goal[i], knowledge, generator
+                )
+                if k is None:
+                    continue
+                in_tsr = tsr == tsr[k]
+                penalty = model.regrasp_penalty
+                measures = {
+                    "OM1": _pooled_goal_cost(goal_cost, goal_valid, in_tsr & feasible, 10.0, penalty),
+                    "OM2": _pooled_goal_cost(goal_cost, goal_valid, in_tsr & feasible, 0.0, penalty),
+                    "OM3": _pooled_goal_cost(goal_cost, goal_valid, in_tsr, 10.0, penalty),
+                    "OM4": _pooled_goal_cost(goal_cost, goal_valid, in_tsr, 0.0, penalty),
+                }
+                rows.append(
+                    {"goal": goal, "metric": metric, "knowledge": knowledge, "person": i, "tsr": grasps.human.name(k)}
+                    | measures
+                    | {"aggregate": float(torch.tensor(list(measures.values())).nanmean())}
+                )
+    return rows
+
+
 def run_user_study(
     folder: Path,
     request: PlanRequest | None = None,
     people: int = 12,
     goals: int | None = None,
     progress: bool = True,
+    engine: Engine | None = None,
 ) -> Path:
     """Write the user-study report into `folder` (mug, its user-study goals, `people` simulated people drawn
-    with the request's seed)."""
+    with the request's seed); each goal a task of `engine` (default: local processes on every core)."""
     request = request or PlanRequest(object="mug")
-    base = build_problem(request.model_copy(update={"goals": []}))
     goal_names = [g.name for g in builtin_object("mug").user_study_goals][:goals]
     parameters = {"request": request.model_dump(mode="json"), "people": people, "goals": goal_names}
     report = Report(folder, "User study, objective measures with simulated people", parameters)
-    crowd = population(people, request.seed, base.person)
-    generator = torch.Generator().manual_seed(request.seed + 1)
-    rows = []
-    with Progress(disable=not progress, transient=True) as bar:
-        task = bar.add_task("user study", total=len(goal_names))
-        for goal in goal_names:
-            at_goal = request.model_copy(update={"goals": [goal]})
-            model = build_problem(at_goal)
-            scored = search(model, region(request.region))
-            assert scored.goals is not None
-            grasps = scored.grasps
-            goal_cost = scored.goals.solutions.cost[:, 0].double()  # [K, N] at this goal, the model's person
-            goal_valid = scored.goals.solutions.valid[:, 0]
-            tsr = grasps.human.tsr_index
-            own_goal, own_problem = {}, {}
-            for i, person in enumerate(crowd):
-                own_problem[i] = build_problem(as_request(at_goal, person))
-                solutions = solve_person(own_problem[i], model.goals, grasps.human.object_T_grasp)
-                own_goal[i] = goal_costs(
-                    solutions.cost[0].double()[:, None],
-                    solutions.valid[0][:, None],
-                    person.rationality,
-                    model.regrasp_penalty,
-                ).expected
-            for metric in METRICS:
-                ranked = select(model, scored, metric, top_k=1).ranked
-                if not ranked:
-                    continue
-                world_T_object, object_T_tool = ranked[0].detail.world_T_object, ranked[0].detail.object_T_tool
-                free = free_grasps(
-                    grasps.human.object_T_grasp, object_T_tool[None], base.person.arm.hand, model.clearance
-                )[:, 0]
-                feasible = solve_person(model, world_T_object[None], grasps.human.object_T_grasp).valid[0].any(-1)
-                feasible &= free
-                for knowledge in KNOWLEDGE:
-                    for i, person in enumerate(crowd):
-                        k = _choose(
-                            person,
-                            own_problem[i],
-                            grasps,
-                            world_T_object,
-                            object_T_tool,
-                            own_goal[i],
-                            knowledge,
-                            generator,
-                        )
-                        if k is None:
-                            continue
-                        in_tsr = tsr == tsr[k]
-                        penalty = model.regrasp_penalty
-                        measures = {
-                            "OM1": _pooled_goal_cost(goal_cost, goal_valid, in_tsr & feasible, 10.0, penalty),
-                            "OM2": _pooled_goal_cost(goal_cost, goal_valid, in_tsr & feasible, 0.0, penalty),
-                            "OM3": _pooled_goal_cost(goal_cost, goal_valid, in_tsr, 10.0, penalty),
-                            "OM4": _pooled_goal_cost(goal_cost, goal_valid, in_tsr, 0.0, penalty),
-                        }
-                        rows.append(
-                            {
-                                "goal": goal,
-                                "metric": metric,
-                                "knowledge": knowledge,
-                                "person": i,
-                                "tsr": grasps.human.name(k),
-                            }
-                            | measures
-                            | {"aggregate": float(torch.tensor(list(measures.values())).nanmean())}
-                        )
-            bar.advance(task)
+    tasks = [(request, goal, index, people) for index, goal in enumerate(goal_names)]
+    rows = [row for rows in (engine or Engine()).map(goal_rows, tasks, "user study", progress) for row in rows]
     _write(report, rows, goal_names, people)
     return report.write()
 
