@@ -64,10 +64,17 @@ def parse_line(text: str, number: int) -> Line:
 
 
 def read_requests(path: Path) -> Iterator[Line]:
-    """The non-blank lines of a requests file, parsed; an id seen before makes its line a bad line."""
+    """The non-blank lines of a requests file, parsed; a line that is no UTF-8 text, or whose id was seen
+    before, is a bad line."""
     seen: dict[str, int] = {}
     with _open_requests(path) as handle:
-        for number, text in enumerate(handle, start=1):
+        for number, raw in enumerate(handle, start=1):
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as error:
+                detail = ErrorDetail(loc=[], msg=f"the line is no UTF-8 text: {error}", type="json_invalid")
+                yield Line(number, str(number), None, bad_line(number, str(number), [detail]))
+                continue
             if not text.strip():
                 continue
             line = parse_line(text, number)
@@ -81,9 +88,9 @@ def read_requests(path: Path) -> Iterator[Line]:
             yield line
 
 
-def _open_requests(path: Path) -> IO[str]:
+def _open_requests(path: Path) -> IO[bytes]:
     try:
-        return path.open(encoding="utf-8")
+        return path.open("rb")
     except OSError as error:
         raise BatchFileError(f"cannot read the requests {path}: {error.strerror}") from error
 
@@ -91,7 +98,7 @@ def _open_requests(path: Path) -> IO[str]:
 def count_lines(path: Path) -> int:
     """Non-blank lines of a requests file (for the progress bar's total)."""
     with _open_requests(path) as handle:
-        return sum(1 for text in handle if text.strip())
+        return sum(1 for raw in handle if raw.strip())
 
 
 def answered_ids(path: Path) -> set[str]:

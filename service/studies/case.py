@@ -6,7 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
 from service.batch.engine import Engine
 from service.core.planner import Search, search
@@ -27,6 +29,8 @@ from service.wire import Plan, PlanRequest, Shape
 
 METRICS = ("feasibility", "average", "expected")
 LABELS = {"feasibility": "max feasibility |Q|", "average": "min average cost", "expected": "min expected cost E[C]"}
+BARS = 8  # the likeliest grasps drawn per plan
+HANDOVER_COLOUR, GOAL_COLOUR = "tab:blue", "tab:orange"
 
 
 def _summary(metric: str, plan: Plan) -> dict:
@@ -116,7 +120,7 @@ def with_goal(request: PlanRequest, goal: str) -> tuple[list[dict], bytes]:
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
     figure = Figure(figsize=(13, 12), layout="constrained")
-    rows = []
+    rows, bar_axes = [], list[Axes]()
     for row, metric in enumerate(METRICS):
         if not plans[metric]:
             raise ValueError(f"no reachable plan for metric {metric} with goal {goal}; widen the search")
@@ -142,19 +146,28 @@ def with_goal(request: PlanRequest, goal: str) -> tuple[list[dict], bytes]:
         draw_object(ax, shapes, problem.goals[at_goal[1] if at_goal else 0])
         if at_goal:
             draw_person(ax, problem.person, torch.tensor(at_goal[0]))
-        bars = figure.add_subplot(3, 3, 3 * row + 3)
-        choices = plan.grasp_distribution[:8]
+        bars = figure.add_subplot(3, 3, 3 * row + 3, sharey=bar_axes[0] if bar_axes else None)
+        bar_axes.append(bars)
+        choices = plan.grasp_distribution[:BARS]
         labels = [f"{c.grasp} #{c.grasp_index}\nP={c.probability:.2f}" for c in choices]
         positions = torch.arange(len(choices), dtype=torch.float64)
-        bars.bar((positions - 0.2).tolist(), [c.expected_handover_cost for c in choices], width=0.4, label="handover")
-        bars.bar((positions + 0.2).tolist(), [c.expected_goal_cost or 0.0 for c in choices], width=0.4, label="goal")
+        handover, at_goal_cost = [c.expected_handover_cost for c in choices], [c.expected_goal_cost for c in choices]
+        bars.bar((positions - 0.2).tolist(), handover, width=0.4, color=HANDOVER_COLOUR)
+        bars.bar((positions + 0.2).tolist(), [c or 0.0 for c in at_goal_cost], width=0.4, color=GOAL_COLOUR)
         bars.set_xticks(positions.tolist(), labels, fontsize=6, rotation=45, ha="right")
+        bars.set_xlim(-0.5, BARS - 0.5)  # one bar width in every row, however many grasps a plan leaves
+        bars.set_xlabel("the likeliest grasps (grasp #index, P of the person taking it)", fontsize=7)
         bars.set_ylabel("expected cost", fontsize=8)
         bars.set_title(f"per grasp, E[total] = {plan.expected_total_cost:.3f}", fontsize=9)
-        bars.legend(fontsize=7)
         bars.tick_params(axis="y", labelsize=7)
         rows.append(_summary(metric, plan))
-    scene_legend(figure)
+    scene_legend(
+        figure,
+        [
+            Patch(color=HANDOVER_COLOUR, label="expected handover cost of the grasp"),
+            Patch(color=GOAL_COLOUR, label="expected goal cost of the grasp"),
+        ],
+    )
     return rows, png(figure)
 
 

@@ -1,12 +1,15 @@
-"""Figures of handovers: the person's arm, the object and the PR2 in 3D, and cost histograms."""
+"""Figures of handovers: the person's arm, the object and the PR2 in 3D (clipped to the axes' box, so that no
+line runs over the tick labels), and cost histograms."""
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from typing import cast
 
 import torch
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -46,32 +49,32 @@ def draw_object(ax: Axes3D, shapes: list[Shape], world_T_object: torch.Tensor) -
         world_T_shape = world_T_object @ pose_to_matrix(shape.pose)
         for line in _shape_edges(shape):
             points = _transform(line, world_T_shape)
-            ax.plot(*points.T.tolist(), color=OBJECT_COLOUR, linewidth=1.2)
+            ax.plot(*points.T.tolist(), color=OBJECT_COLOUR, linewidth=1.2, axlim_clip=True)
 
 
 def draw_person(ax: Axes3D, person: Person, q: torch.Tensor) -> None:
     """The arm as links from the shoulder to the palm, with a stick torso and head."""
     world_T_shoulder = person.world_T_shoulder
     links = _transform(person.arm.link_positions(q.double()), world_T_shoulder)
-    ax.plot(*links.T.tolist(), color=ARM_COLOUR, linewidth=3, marker="o", markersize=3)
+    ax.plot(*links.T.tolist(), color=ARM_COLOUR, linewidth=3, marker="o", markersize=3, axlim_clip=True)
     shoulder = world_T_shoulder[:3, 3]
     other = _transform(torch.tensor([[0.0, 0.0, 0.0]], dtype=torch.float64), person.world_T_person)[0]
     other = torch.tensor([2 * other[0] - shoulder[0], 2 * other[1] - shoulder[1], shoulder[2]], dtype=torch.float64)
     hip = (shoulder + other) / 2 - torch.tensor([0.0, 0.0, 0.3 * person.stature], dtype=torch.float64)
     body = torch.stack((shoulder, other, hip, shoulder))
-    ax.plot(*body.T.tolist(), color="black", linewidth=1)
+    ax.plot(*body.T.tolist(), color="black", linewidth=1, axlim_clip=True)
     head = (shoulder + other) / 2 + torch.tensor([0.0, 0.0, 0.1 * person.stature], dtype=torch.float64)
-    ax.scatter(*head.tolist(), s=200, color="black", alpha=0.3)
+    ax.scatter(*head.tolist(), s=200, color="black", alpha=0.3, axlim_clip=True)
 
 
 def draw_robot(ax: Axes3D, robot: RobotPlacement, q: list[float] | None, world_T_tool: torch.Tensor) -> None:
     """The PR2 arm (if a configuration is given) and the gripper's collision spheres."""
     if q is not None:
         links = _transform(robot.arm.link_positions(torch.tensor(q, dtype=torch.float64)), robot.world_T_base)
-        ax.plot(*links.T.tolist(), color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=3)
+        ax.plot(*links.T.tolist(), color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=3, axlim_clip=True)
     spheres = torch.tensor(GRIPPER_SPHERES, dtype=torch.float64)
     centres = _transform(spheres[:, :3], world_T_tool)
-    ax.scatter(*centres.T.tolist(), s=(spheres[:, 3] * 900).tolist(), color=ROBOT_COLOUR, alpha=0.6)
+    ax.scatter(*centres.T.tolist(), s=(spheres[:, 3] * 900).tolist(), color=ROBOT_COLOUR, alpha=0.6, axlim_clip=True)
 
 
 def scene_axes(figure: Figure, position: tuple[int, int, int], title: str, person: Person) -> Axes3D:
@@ -91,15 +94,17 @@ def scene_axes(figure: Figure, position: tuple[int, int, int], title: str, perso
     return ax
 
 
-def scene_legend(figure: Figure) -> None:
-    """One legend for the figure's scenes: which lines are the person, the robot and the object."""
-    handles = [
+def scene_legend(figure: Figure, extra: Sequence[Artist] = ()) -> None:
+    """One legend for the figure's scenes: which lines are the person, the robot and the object (and `extra`
+    handles, for the figure's other panels)."""
+    handles: list[Artist] = [
         Line2D([], [], color=ARM_COLOUR, linewidth=3, marker="o", markersize=3, label="person's arm"),
         Line2D([], [], color="black", linewidth=1, label="person's torso and head"),
         Line2D([], [], color=ROBOT_COLOUR, linewidth=3, marker="o", markersize=5, label="PR2 arm and gripper"),
         Line2D([], [], color=OBJECT_COLOUR, linewidth=1.2, label="object"),
+        *extra,
     ]
-    figure.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8, frameon=False)
+    figure.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8, frameon=False)
 
 
 def draw_histogram(ax: Axes, histogram: CostHistogram, title: str, top: float | None = None) -> None:

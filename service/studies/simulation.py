@@ -13,6 +13,7 @@ from pathlib import Path
 
 import torch
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from scipy import stats
 
 from service.batch.engine import Engine
@@ -126,6 +127,7 @@ def analyse(rows: list[dict]) -> dict:
 
 
 def _bars(ax, labels: list[str], series: dict[str, list[float]], errors: dict[str, list[float]] | None = None):
+    """Grouped bars, one colour per metric; with `errors`, error bars and a legend entry saying what they are."""
     width = 0.8 / len(series)
     positions = torch.arange(len(labels), dtype=torch.float64)
     for i, (metric, values) in enumerate(series.items()):
@@ -134,14 +136,19 @@ def _bars(ax, labels: list[str], series: dict[str, list[float]], errors: dict[st
             (positions + offset).tolist(),
             values,
             width=width,
-            label=LABELS[metric] + (" (mean, error bar: s.d. over goals)" if errors and i == 0 else ""),
+            label=LABELS[metric],
             yerr=errors[metric] if errors else None,
             capsize=2,
+            error_kw={"elinewidth": 1, "ecolor": "black"},
         )
     ax.set_xticks(positions.tolist(), labels, fontsize=8, rotation=25, ha="right")
     ax.set_ylabel("expected total cost (handover + goal)", fontsize=8)
     ax.tick_params(axis="y", labelsize=8)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    handles, names = ax.get_legend_handles_labels()
+    if errors:
+        handles.append(Line2D([], [], color="black", marker="|", markersize=10, markeredgewidth=1, linestyle="none"))
+        names.append("error bar: s.d. over the object's goals")
+    ax.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
 
 
 def run_simulation_study(

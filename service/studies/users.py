@@ -19,6 +19,7 @@ from typing import Any
 import numpy
 import torch
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from scipy import stats
 
 from service.batch.engine import Engine
@@ -274,15 +275,23 @@ def _write(report: Report, rows: list[dict], goal_names: list[str], people: int)
         )
         report.table(per_goal, f"per_goal_{knowledge}")
         summary[knowledge] = {"alpha": alpha, "significant_goals": significant}
-    figure = Figure(figsize=(8, 3.5))
-    for column, knowledge in enumerate(KNOWLEDGE, start=1):
-        ax = figure.add_subplot(1, 2, column)
+    figure = Figure(figsize=(8, 3.8), layout="constrained")
+    axes = figure.subplots(1, 2, sharey=True)
+    for ax, knowledge in zip(axes, KNOWLEDGE, strict=True):
         subset = [r for r in rows if r["knowledge"] == knowledge]
         for offset, metric in ((-0.2, "feasibility"), (0.2, "expected")):
-            means = [float(torch.tensor([r[m] for r in subset if r["metric"] == metric]).nanmean()) for m in MEASURES]
-            ax.bar([i + offset for i in range(4)], means, width=0.4, label=LABELS[metric])
+            scored = [torch.tensor([r[m] for r in subset if r["metric"] == metric]) for m in MEASURES]
+            measured = [v[~v.isnan()] for v in scored]
+            means = [float(v.mean()) if len(v) else math.nan for v in measured]
+            errors = [float(v.std() / math.sqrt(len(v))) if len(v) > 1 else 0.0 for v in measured]
+            ax.bar([i + offset for i in range(4)], means, width=0.4, yerr=errors, capsize=2, label=LABELS[metric])
         ax.set_xticks(range(4), MEASURES)
-        ax.set_title(knowledge, fontsize=9)
-        ax.set_ylabel("estimated goal cost", fontsize=8)
-        ax.legend(fontsize=7)
+        ax.set_xlabel("objective measure (the paper's eqs. 5-8)", fontsize=8)
+        ax.set_title(f"{knowledge} people", fontsize=9)
+        ax.tick_params(labelsize=8)
+    axes[0].set_ylabel("estimated goal cost (paper's units)", fontsize=8)
+    handles, names = axes[0].get_legend_handles_labels()
+    handles.append(Line2D([], [], color="black", marker="|", markersize=10, linestyle="none"))
+    names.append("error bar: standard error of the mean over people and goals")
+    figure.legend(handles, names, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     report.figure(figure, "measures", "Objective measures OM1-OM4 by metric, myopic and aware simulated people")

@@ -27,7 +27,9 @@ def without_timings(response: dict) -> dict:
 
 
 def write_lines(path, lines: list) -> None:
-    path.write_text("".join((line if isinstance(line, str) else json.dumps(line)) + "\n" for line in lines))
+    """JSON lines: dicts and lists as JSON, text and bytes as they are."""
+    encoded = [line.encode() if isinstance(line, str) else line for line in lines]
+    path.write_bytes(b"".join((x if isinstance(x, bytes) else json.dumps(x).encode()) + b"\n" for x in encoded))
 
 
 def records(path) -> list[dict]:
@@ -55,12 +57,14 @@ def test_every_line_gets_one_record_answers_as_planned_directly_and_errors_locat
             {"id": "spoon", "plan": {**TINY_PLAN, "object": "spoon"}},
             {"id": "goal", "evaluate": {**TINY_EVALUATE, "goals": ["nowhere"]}},
             [1, 2],
+            b'{"plan": "\xff"}',
         ],
     )
     summary = run_batch(requests, results, HERE, progress=False)
     found = by_line(results)
-    assert sorted(found) == [1, 2, 4, 5, 6, 7, 8, 9, 10]
-    assert summary.answered == {200: 2, 422: 7} and summary.skipped == 0 and summary.bad_lines == [4, 5, 6, 7, 10]
+    assert sorted(found) == [1, 2, 4, 5, 6, 7, 8, 9, 10, 11]
+    assert summary.answered == {200: 2, 422: 8} and summary.skipped == 0
+    assert summary.bad_lines == [4, 5, 6, 7, 10, 11]
 
     plan, evaluation = found[1], found[2]
     assert (plan["id"], plan["status"], evaluation["id"], evaluation["status"]) == ("plan", 200, "2", 200)
@@ -83,6 +87,7 @@ def test_every_line_gets_one_record_answers_as_planned_directly_and_errors_locat
     assert error(8) == ("spoon", 422, [(("plan", "object"), "unknown_name")])  # found by the planning side
     assert error(9) == ("goal", 422, [(("evaluate", "goals", 0), "unknown_name")])
     assert error(10) == ("10", 422, [((), "model_type")])
+    assert error(11) == ("11", 422, [((), "json_invalid")]) and "no UTF-8" in found[11]["error"]["detail"][0]["msg"]
 
 
 def test_an_unexpected_error_is_a_record_not_the_end_of_the_batch(tmp_path, monkeypatch):

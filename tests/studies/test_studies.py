@@ -7,6 +7,7 @@ import math
 import pytest
 from typer.testing import CliRunner
 
+from service.batch.engine import Engine
 from service.cli.studies import study_app
 from service.core.problem import Problem
 from service.runtime.catalog import builtin_object
@@ -25,13 +26,16 @@ SMALL = PlanRequest.model_validate(
 )
 
 
+HERE = Engine(processes=1)  # the studies' tasks in this process (tests/cli/test_batch_ray.py runs them elsewhere)
+
+
 def read_csv(path):
     with path.open() as handle:
         return list(csv.DictReader(handle))
 
 
 def test_case_studies_draw_each_metric_and_expected_cost_is_lowest(tmp_path):
-    report = run_case_studies(tmp_path, SMALL, goal="rack_front_upside_down")
+    report = run_case_studies(tmp_path, SMALL, goal="rack_front_upside_down", engine=HERE)
     files = {p.name for p in tmp_path.iterdir()}
     assert {"report.md", "case_no_goal.png", "case_with_goal.png", "case_no_goal.csv", "case_with_goal.csv"} <= files
     assert "## Parameters" in report.read_text()
@@ -44,7 +48,7 @@ def test_case_studies_draw_each_metric_and_expected_cost_is_lowest(tmp_path):
 def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines(tmp_path):
     first, second = tmp_path / "a", tmp_path / "b"
     for folder in (first, second):
-        run_simulation_study(folder, SMALL, objects=["mug", "plate"], goals_per_object=2, progress=False)
+        run_simulation_study(folder, SMALL, objects=["mug", "plate"], goals_per_object=2, progress=False, engine=HERE)
     assert (first / "conditions.csv").read_text() == (second / "conditions.csv").read_text()
     rows = read_csv(first / "conditions.csv")
     assert len(rows) == 2 * 2 * 4  # the paper's three metrics and the pooled average beside them
@@ -73,7 +77,7 @@ def test_simulation_study_is_deterministic_and_expected_cost_beats_the_baselines
 
 
 def test_user_study_reports_the_four_measures_and_favours_expected_cost(tmp_path):
-    run_user_study(tmp_path, SMALL.model_copy(update={"seed": 1}), people=4, goals=3, progress=False)
+    run_user_study(tmp_path, SMALL.model_copy(update={"seed": 1}), people=4, goals=3, progress=False, engine=HERE)
     text = (tmp_path / "report.md").read_text()
     assert "Table 2" in text and "Table 3" in text and "Cronbach's alpha" in text
     for knowledge in ("myopic", "aware"):
@@ -95,11 +99,14 @@ def test_cronbach_alpha_of_identical_items_is_one_and_of_unrelated_items_near_ze
 
 
 def test_study_command_line_writes_a_report(tmp_path):
+    """On its default engine: a local process per core (the case studies' figures drawn in the workers)."""
     result = CliRunner().invoke(
         study_app, ["case", "--out", str(tmp_path), "--orientations", "12", "--resolution", "0.04", "0.8"]
     )
     assert result.exit_code == 0, result.output
     assert (tmp_path / "report.md").exists()
+    for png in ("case_no_goal.png", "case_with_goal.png"):
+        assert (tmp_path / png).read_bytes().startswith(b"\x89PNG")
 
 
 def test_the_requests_settings_reach_every_condition_of_every_study(tmp_path, monkeypatch):
@@ -118,9 +125,11 @@ def test_the_requests_settings_reach_every_condition_of_every_study(tmp_path, mo
     built: list[Problem] = []
     check = Problem.__post_init__
     monkeypatch.setattr(Problem, "__post_init__", lambda self: (built.append(self), check(self))[1])
-    run_case_studies(tmp_path / "case", request, goal="rack_front_upside_down")
-    run_simulation_study(tmp_path / "simulation", request, objects=["mug", "plate"], goals_per_object=2, progress=False)
-    run_user_study(tmp_path / "users", request, people=2, goals=2, progress=False)
+    run_case_studies(tmp_path / "case", request, goal="rack_front_upside_down", engine=HERE)
+    run_simulation_study(
+        tmp_path / "simulation", request, objects=["mug", "plate"], goals_per_object=2, progress=False, engine=HERE
+    )
+    run_user_study(tmp_path / "users", request, people=2, goals=2, progress=False, engine=HERE)
     expected = {
         "swivel_samples": 7,
         "clearance": 0.02,
