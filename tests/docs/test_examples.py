@@ -76,10 +76,11 @@ def test_links_resolve(page):
 
 
 def test_the_command_line_examples_run(tmp_path):
-    """Every command of the README's command-line block but the long-running ones (serve, view, the studies) and the
-    robot side's (run against a planner by `test_zenoh_examples`), in a temporary folder."""
+    """Every command of the README's command-line block but the long-running ones (serve, view, the studies), the
+    batch (which needs a file: tests/cli/test_batch.py) and the robot side's (run against a planner by
+    `test_zenoh_examples`), in a temporary folder."""
     block = block_after(README.read_text(), "**Command line**", "bash")
-    runnable = [c for c in commands(block) if not re.search(r"handover (serve|view|study)|handover-robot", c)]
+    runnable = [c for c in commands(block) if not re.search(r"handover (serve|view|study|batch)|handover-robot", c)]
     assert len(runnable) == 4
     outputs = []
     for command in runnable:
