@@ -2,9 +2,9 @@
 
 A task is a picklable function of one item (a module-level function, as `pickle` and Ray ship it by reference)
 that returns a picklable result. `Engine.run` yields `(index, result)` as tasks finish; `Engine.map` returns the
-results in the items' order, with a progress bar. Each task runs with `torch_threads` intra-op threads under the
-thread policy of `service.runtime.threads`, set in the process that runs it, wherever that is: the same item gives
-the same result locally and on a cluster.
+results in the items' order, with a progress bar (locally on no more processes than items). Each task runs with
+`torch_threads` intra-op threads under the thread policy of `service.runtime.threads`, set in the process that
+runs it, wherever that is: the same item gives the same result locally and on a cluster.
 
 - Locally, `processes` worker processes (default: every core this process may use), started with 'spawn' (no
   fork of a process that may hold threads), each with `cores // processes` torch threads unless `torch_threads`
@@ -22,7 +22,7 @@ import concurrent.futures
 import multiprocessing
 import signal
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 from service.errors import HandoverError
@@ -103,9 +103,12 @@ class Engine:
 
         items = list(items)
         results: list[Any] = [None] * len(items)
+        engine = self
+        if self.ray is None and len(items) < self._processes():  # fewer processes, more threads each
+            engine = replace(self, processes=max(1, len(items)))
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(description, total=len(items))
-            for index, result in self.run(fn, items):
+            for index, result in engine.run(fn, items):
                 results[index] = result
                 bar.advance(task)
         return results

@@ -185,7 +185,7 @@ def plan(
 @app.command()
 def batch(
     requests: Annotated[
-        Path, typer.Argument(metavar="REQUESTS", help="JSON Lines: one {'id', 'plan' or 'evaluate'} a line.")
+        Path, typer.Argument(help="JSON Lines: one {'id', 'plan' or 'evaluate'} a line.")
     ],
     out: Annotated[Path, typer.Option("--out", help="JSON Lines results, appended to and resumed.")],
     processes: Processes = None,

@@ -2,8 +2,14 @@
 and in this process give the same results: batches and the studies' conditions."""
 
 import json
+import os
 
 import pytest
+
+# Loopback only, and nothing sent out: Ray's single-machine mode binds 127.0.0.1 (otherwise every interface, and
+# the driver talks to the machine's own address); no usage statistics. Read when Ray is imported.
+os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 import ray
 
 from service.batch.engine import Engine
@@ -21,12 +27,13 @@ HERE, TWO_PROCESSES, RAY = Engine(processes=1), Engine(processes=2), Engine(ray=
 @pytest.fixture(scope="module")
 def cluster():
     ray.init(
+        address="local",  # a new instance, even where this machine has a cluster
         num_cpus=2,
         include_dashboard=False,
-        _node_ip_address="127.0.0.1",
         object_store_memory=80 * 2**20,
         log_to_driver=False,
     )
+    assert {node["NodeManagerAddress"] for node in ray.nodes()} == {"127.0.0.1"}
     yield
     ray.shutdown()
 
