@@ -2,16 +2,18 @@
 
 A task is a picklable function of one item (a module-level function, as `pickle` and Ray ship it by reference)
 that returns a picklable result. `Engine.run` yields `(index, result)` as tasks finish; `Engine.map` returns the
-results in the items' order, with a progress bar (locally on no more processes than items). Each task runs with
-`torch_threads` intra-op threads under the thread policy of `service.runtime.threads`, set in the process that
-runs it, wherever that is: the same item gives the same result locally and on a cluster.
+results in the items' order, with a progress bar. Each task runs with `torch_threads` intra-op threads (default
+1) under the thread policy of `service.runtime.threads`, set in the process that runs it, wherever that is. The
+thread count is the one setting that changes a result: torch splits float64 sums by thread, so 1 and 2 threads
+differ in the last bits (about 1e-15 relative in the studies' costs); with the same count the same item gives
+the same result, bit for bit, in this process, in local workers and on a cluster.
 
 - Locally, `processes` worker processes (default: every core this process may use), started with 'spawn' (no
-  fork of a process that may hold threads), each with `cores // processes` torch threads unless `torch_threads`
-  says otherwise. One process runs the tasks in this process. A worker that dies ends the run with its error.
+  fork of a process that may hold threads) as tasks need them. One process runs the tasks in this process. A
+  worker that dies ends the run with its error.
 - On Ray (`ray` an address: "auto" for the cluster this machine belongs to, "HOST:6379", "ray://HOST:10001"; or
-  an already initialised `ray`), each task is a Ray task reserving `torch_threads` CPUs (default 1), so that
-  Ray's scheduler never puts more threads on a node than it has cores. Ray is the optional `ray` extra.
+  an already initialised `ray`), each task is a Ray task reserving `torch_threads` CPUs, so that Ray's scheduler
+  never puts more threads on a node than it has cores. Ray is the optional `ray` extra.
 
 At most `window` tasks (default 4 per parallel task slot) are submitted ahead, so that items are read lazily.
 """
@@ -22,7 +24,7 @@ import concurrent.futures
 import multiprocessing
 import signal
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from service.errors import HandoverError
@@ -82,11 +84,7 @@ class Engine:
         return self.processes if self.processes is not None else available_cores()
 
     def _threads(self) -> int:
-        from service.runtime.threads import share
-
-        if self.ray is not None:
-            return self.torch_threads or 1
-        return share(self._processes(), self.torch_threads)
+        return self.torch_threads or 1
 
     def run(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[tuple[int, R]]:
         """`(index, fn(item))` for every item, as the tasks finish; a task's exception is raised here."""
@@ -103,12 +101,9 @@ class Engine:
 
         items = list(items)
         results: list[Any] = [None] * len(items)
-        engine = self
-        if self.ray is None and len(items) < self._processes():  # fewer processes, more threads each
-            engine = replace(self, processes=max(1, len(items)))
         with Progress(disable=not progress, transient=True) as bar:
             task = bar.add_task(description, total=len(items))
-            for index, result in engine.run(fn, items):
+            for index, result in self.run(fn, items):
                 results[index] = result
                 bar.advance(task)
         return results

@@ -39,7 +39,7 @@ Ray = Annotated[
 ]
 TorchThreads = Annotated[
     int | None,
-    typer.Option(min=1, help="Torch threads of each task (default: cores / processes; 1 CPU a task on Ray)."),
+    typer.Option(min=1, help="Torch threads of each task, its CPUs on Ray (default 1: the same answers anywhere)."),
 ]
 
 

@@ -1,7 +1,9 @@
 """The same tasks on a real local Ray instance (2 CPUs, loopback, no dashboard), on two local worker processes
-and in this process give the same results: batches and the studies' conditions."""
+and in this process give the same results (batches and the studies' conditions), each task with the torch
+threads it is given."""
 
 import json
+import operator
 import os
 
 import pytest
@@ -11,6 +13,7 @@ import pytest
 os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
 os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 import ray
+import torch
 
 from service.batch.engine import Engine
 from service.batch.runner import run_batch
@@ -77,3 +80,11 @@ def test_the_studies_conditions_on_ray_equal_this_process(cluster):
     people = HERE.map(goal_rows, tasks, "users", progress=False)
     assert people[0] and RAY.map(goal_rows, tasks, "users", progress=False) == people
     assert RAY.map(goal_rows, tasks[1:], "users", progress=False) == people[1:]
+
+
+def test_every_task_runs_with_the_torch_threads_it_is_given(cluster):
+    """One by default wherever it runs (the thread count changes float64 sums in the last bits), or as asked."""
+    for engine in (HERE, TWO_PROCESSES, RAY):
+        assert engine.map(operator.call, [torch.get_num_threads] * 2, "threads", progress=False) == [1, 1]
+    for engine in (Engine(processes=1, torch_threads=2), Engine(ray="auto", torch_threads=2)):
+        assert engine.map(operator.call, [torch.get_num_threads], "threads", progress=False) == [2]
