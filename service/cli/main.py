@@ -184,9 +184,7 @@ def plan(
 
 @app.command()
 def batch(
-    requests: Annotated[
-        Path, typer.Argument(help="JSON Lines: one {'id', 'plan' or 'evaluate'} a line.")
-    ],
+    requests: Annotated[Path, typer.Argument(help="JSON Lines: one {'id', 'plan' or 'evaluate'} a line.")],
     out: Annotated[Path, typer.Option("--out", help="JSON Lines results, appended to and resumed.")],
     processes: Processes = None,
     ray: Ray = None,
