@@ -6,8 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
+from service.batch.engine import Engine
 from service.core.planner import Search, search
 from service.core.problem import Problem
 from service.runtime.planning import select_plans
@@ -21,11 +24,13 @@ from service.studies.drawing import (
     scene_axes,
     scene_legend,
 )
-from service.studies.report import Report
+from service.studies.report import Report, png
 from service.wire import Plan, PlanRequest, Shape
 
 METRICS = ("feasibility", "average", "expected")
 LABELS = {"feasibility": "max feasibility |Q|", "average": "min average cost", "expected": "min expected cost E[C]"}
+BARS = 8  # the likeliest grasps drawn per plan
+HANDOVER_COLOUR, GOAL_COLOUR = "tab:blue", "tab:orange"
 
 
 def _summary(metric: str, plan: Plan) -> dict:
@@ -68,13 +73,9 @@ def _best_goal_configuration(scored: Search, grasp_index: int) -> tuple[list[flo
     return solutions.q[grasp_index, goal, n].tolist(), goal
 
 
-def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str = "rack_front_upside_down") -> Path:
-    """Write the two case studies' report into `folder`; `request` sets the object and search (no goals)."""
-    request = request or PlanRequest(object="mug")
-    report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
+def without_goal(request: PlanRequest) -> tuple[list[dict], bytes]:
+    """Case 1 (Fig. 2): each metric's plan without a goal, as table rows and the figure's PNG."""
     shapes = object_spec(request).shapes
-
-    # Case 1: no goal (Fig. 2).
     problem = build_problem(request.model_copy(update={"goals": []}))
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
@@ -109,21 +110,17 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
             figure.add_subplot(3, 3, 3 * row + 3), plan.histogram, f"E[C] = {plan.expected_total_cost:.3f}", cost_range
         )
     scene_legend(figure)
-    report.text("## Case 1: handover without a goal (Fig. 2)")
-    report.table([_summary(m, plans[m][0]) for m in METRICS], "case_no_goal")
-    report.figure(
-        figure,
-        "case_no_goal",
-        "Most probable and riskiest configurations, and every available "
-        "configuration's cost, for the plan each metric chooses (no goal)",
-    )
+    return [_summary(m, plans[m][0]) for m in METRICS], png(figure)
 
-    # Case 2: with a goal (Fig. 3).
+
+def with_goal(request: PlanRequest, goal: str) -> tuple[list[dict], bytes]:
+    """Case 2 (Fig. 3): each metric's plan with `goal`, as table rows and the figure's PNG."""
+    shapes = object_spec(request).shapes
     problem = build_problem(request.model_copy(update={"goals": [goal]}))
     scored = search(problem, region(request.region))
     plans = {m: select_plans(problem, scored, m, top_k=1).plans for m in METRICS}
     figure = Figure(figsize=(13, 12), layout="constrained")
-    rows = []
+    rows, bar_axes = [], list[Axes]()
     for row, metric in enumerate(METRICS):
         if not plans[metric]:
             raise ValueError(f"no reachable plan for metric {metric} with goal {goal}; widen the search")
@@ -149,23 +146,63 @@ def run_case_studies(folder: Path, request: PlanRequest | None = None, goal: str
         draw_object(ax, shapes, problem.goals[at_goal[1] if at_goal else 0])
         if at_goal:
             draw_person(ax, problem.person, torch.tensor(at_goal[0]))
-        bars = figure.add_subplot(3, 3, 3 * row + 3)
-        choices = plan.grasp_distribution[:8]
+        bars = figure.add_subplot(3, 3, 3 * row + 3, sharey=bar_axes[0] if bar_axes else None)
+        bar_axes.append(bars)
+        choices = plan.grasp_distribution[:BARS]
         labels = [f"{c.grasp} #{c.grasp_index}\nP={c.probability:.2f}" for c in choices]
         positions = torch.arange(len(choices), dtype=torch.float64)
-        bars.bar((positions - 0.2).tolist(), [c.expected_handover_cost for c in choices], width=0.4, label="handover")
-        bars.bar((positions + 0.2).tolist(), [c.expected_goal_cost or 0.0 for c in choices], width=0.4, label="goal")
+        handover, at_goal_cost = [c.expected_handover_cost for c in choices], [c.expected_goal_cost for c in choices]
+        bars.bar((positions - 0.2).tolist(), handover, width=0.4, color=HANDOVER_COLOUR)
+        bars.bar((positions + 0.2).tolist(), [c or 0.0 for c in at_goal_cost], width=0.4, color=GOAL_COLOUR)
         bars.set_xticks(positions.tolist(), labels, fontsize=6, rotation=45, ha="right")
+        bars.set_xlim(-0.5, BARS - 0.5)  # one bar width in every row, however many grasps a plan leaves
+        bars.set_xlabel("the likeliest grasps (grasp #index, P of the person taking it)", fontsize=7)
         bars.set_ylabel("expected cost", fontsize=8)
         bars.set_title(f"per grasp, E[total] = {plan.expected_total_cost:.3f}", fontsize=9)
-        bars.legend(fontsize=7)
         bars.tick_params(axis="y", labelsize=7)
         rows.append(_summary(metric, plan))
-    scene_legend(figure)
-    report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
-    report.table(rows, "case_with_goal")
-    report.figure(
+    scene_legend(
         figure,
+        [
+            Patch(color=HANDOVER_COLOUR, label="expected handover cost of the grasp"),
+            Patch(color=GOAL_COLOUR, label="expected goal cost of the grasp"),
+        ],
+    )
+    return rows, png(figure)
+
+
+def case(task: tuple[PlanRequest, str | None]) -> tuple[list[dict], bytes]:
+    """One case study, (request, goal): without a goal when `goal` is None."""
+    request, goal = task
+    return without_goal(request) if goal is None else with_goal(request, goal)
+
+
+def run_case_studies(
+    folder: Path,
+    request: PlanRequest | None = None,
+    goal: str = "rack_front_upside_down",
+    engine: Engine | None = None,
+    progress: bool = True,
+) -> Path:
+    """Write the two case studies' report into `folder`; `request` sets the object and search (no goals). The
+    two cases are tasks of `engine` (default: local processes on every core)."""
+    request = request or PlanRequest(object="mug")
+    report = Report(folder, "Case studies", {"request": request.model_dump(mode="json"), "goal": goal})
+    (rows, figure), (goal_rows, goal_figure) = (engine or Engine()).map(
+        case, [(request, None), (request, goal)], "case studies", progress
+    )
+    report.text("## Case 1: handover without a goal (Fig. 2)")
+    report.table(rows, "case_no_goal")
+    report.image(
+        figure,
+        "case_no_goal",
+        "Most probable and riskiest configurations, and every available "
+        "configuration's cost, for the plan each metric chooses (no goal)",
+    )
+    report.text(f"## Case 2: handover with the goal `{goal}` (Fig. 3)")
+    report.table(goal_rows, "case_with_goal")
+    report.image(
+        goal_figure,
         "case_with_goal",
         "The most probable handover configuration, the cheapest goal "
         "configuration of its grasp, and each likely grasp's expected handover and goal cost",

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import torch
 from matplotlib.figure import Figure
-from rich.progress import Progress
+from matplotlib.lines import Line2D
 from scipy import stats
 
+from service.batch.engine import Engine
 from service.core.planner import search
 from service.runtime.catalog import builtin_names, builtin_object
 from service.runtime.planning import select_plans
@@ -35,35 +36,40 @@ BASELINES = ("feasibility", "average", "average_pooled")
 PAPER_RATIOS = {"feasibility": 3.0, "average": 2.0, "average_pooled": 2.0}
 
 
-def simulate(request: PlanRequest, objects: list[str], goals_per_object: int | None, progress: bool) -> list[dict]:
-    """One row per (object, goal, metric): the expected costs of the metric's best reachable plan."""
-    conditions = [(name, g.name) for name in objects for g in builtin_object(name).goals[:goals_per_object]]
+def condition(task: tuple[PlanRequest, str, str]) -> list[dict]:
+    """One condition, (request, object, goal): a row per planned metric with the costs of its best reachable
+    plan."""
+    request, name, goal = task
+    problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
+    scored = search(problem, region(request.region))
     rows = []
-    with Progress(disable=not progress, transient=True) as bar:
-        task = bar.add_task("simulation study", total=len(conditions))
-        for name, goal in conditions:
-            problem = build_problem(request.model_copy(update={"object": name, "goals": [goal]}))
-            scored = search(problem, region(request.region))
-            for metric in PLANNED:
-                response = select_plans(problem, scored, metric, top_k=1)
-                plan = response.plans[0] if response.plans else None
-                rows.append(
-                    {
-                        "object": name,
-                        "goal": goal,
-                        "metric": metric,
-                        "expected_total_cost": plan.expected_total_cost if plan else math.nan,
-                        "expected_handover_cost": plan.expected_handover_cost if plan else math.nan,
-                        "expected_goal_cost": plan.expected_goal_cost if plan else math.nan,
-                        "feasibility": plan.scores.feasibility if plan else math.nan,
-                        "average_cost": plan.scores.average_cost if plan else math.nan,
-                        "robot_grasp": plan.robot_grasp if plan else "",
-                        "likeliest_grasp": plan.grasp_distribution[0].grasp if plan else "",
-                        "skipped_unreachable": response.skipped_unreachable,
-                    }
-                )
-            bar.advance(task)
+    for metric in PLANNED:
+        response = select_plans(problem, scored, metric, top_k=1)
+        plan = response.plans[0] if response.plans else None
+        rows.append(
+            {
+                "object": name,
+                "goal": goal,
+                "metric": metric,
+                "expected_total_cost": plan.expected_total_cost if plan else math.nan,
+                "expected_handover_cost": plan.expected_handover_cost if plan else math.nan,
+                "expected_goal_cost": plan.expected_goal_cost if plan else math.nan,
+                "feasibility": plan.scores.feasibility if plan else math.nan,
+                "average_cost": plan.scores.average_cost if plan else math.nan,
+                "robot_grasp": plan.robot_grasp if plan else "",
+                "likeliest_grasp": plan.grasp_distribution[0].grasp if plan else "",
+                "skipped_unreachable": response.skipped_unreachable,
+            }
+        )
     return rows
+
+
+def simulate(
+    request: PlanRequest, objects: list[str], goals_per_object: int | None, engine: Engine, progress: bool
+) -> list[dict]:
+    """One row per (object, goal, metric), in that order: each condition a task of `engine`."""
+    tasks = [(request, name, g.name) for name in objects for g in builtin_object(name).goals[:goals_per_object]]
+    return [row for rows in engine.map(condition, tasks, "simulation study", progress) for row in rows]
 
 
 def analyse(rows: list[dict]) -> dict:
@@ -121,6 +127,7 @@ def analyse(rows: list[dict]) -> dict:
 
 
 def _bars(ax, labels: list[str], series: dict[str, list[float]], errors: dict[str, list[float]] | None = None):
+    """Grouped bars, one colour per metric; with `errors`, error bars and a legend entry saying what they are."""
     width = 0.8 / len(series)
     positions = torch.arange(len(labels), dtype=torch.float64)
     for i, (metric, values) in enumerate(series.items()):
@@ -129,14 +136,19 @@ def _bars(ax, labels: list[str], series: dict[str, list[float]], errors: dict[st
             (positions + offset).tolist(),
             values,
             width=width,
-            label=LABELS[metric] + (" (mean, error bar: s.d. over goals)" if errors and i == 0 else ""),
+            label=LABELS[metric],
             yerr=errors[metric] if errors else None,
             capsize=2,
+            error_kw={"elinewidth": 1, "ecolor": "black"},
         )
     ax.set_xticks(positions.tolist(), labels, fontsize=8, rotation=25, ha="right")
     ax.set_ylabel("expected total cost (handover + goal)", fontsize=8)
     ax.tick_params(axis="y", labelsize=8)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    handles, names = ax.get_legend_handles_labels()
+    if errors:
+        handles.append(Line2D([], [], color="black", marker="|", markersize=10, markeredgewidth=1, linestyle="none"))
+        names.append("error bar: s.d. over the object's goals")
+    ax.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
 
 
 def run_simulation_study(
@@ -145,13 +157,15 @@ def run_simulation_study(
     objects: list[str] | None = None,
     goals_per_object: int | None = None,
     progress: bool = True,
+    engine: Engine | None = None,
 ) -> Path:
-    """Write the simulation study's report into `folder`."""
+    """Write the simulation study's report into `folder`; its conditions run on `engine` (default: local
+    processes on every core)."""
     request = request or PlanRequest(object="mug")
     objects = objects or list(builtin_names())
     parameters = {"request": request.model_dump(mode="json"), "objects": objects, "goals_per_object": goals_per_object}
     report = Report(folder, "Simulation study", parameters)
-    rows = simulate(request, objects, goals_per_object, progress)
+    rows = simulate(request, objects, goals_per_object, engine or Engine(), progress)
     result = analyse(rows)
     report.text(
         f"{result['conditions']} (object, goal) conditions x 3 metrics (and the pooled reading of the average-cost "
