@@ -131,6 +131,16 @@ class ProblemSpec(Strict):
         float,
         Field(ge=0, le=0.5, allow_inf_nan=False, description="Least gap between the hand and the gripper, metres."),
     ] = 0.01
+    body_clearance: Annotated[
+        Optional[float],
+        Field(
+            ge=0,
+            le=0.5,
+            allow_inf_nan=False,
+            description="Least gap between the PR2 and the person's body and arm (capsule models), metres; null "
+            "checks neither.",
+        ),
+    ] = 0.03
     thresholds: Annotated[CostThresholds, Field(description="The great / OK / bad cost regions.")] = CostThresholds()
     seed: Annotated[
         int,

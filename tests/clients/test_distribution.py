@@ -44,11 +44,11 @@ def minimum_python(*paths: Path) -> str:
 
 
 def test_the_clients_code_is_python_3_8_source():
-    assert minimum_python(ROOT / "clients") == "3.8"
+    assert minimum_python(ROOT / "clients", ROOT / "capsules") == "3.8"
 
 
 def test_requires_python_is_the_minimum_of_everything_the_distribution_ships():
-    shipped = minimum_python(ROOT / "clients", ROOT / "service" / "wire")
+    shipped = minimum_python(ROOT / "clients", ROOT / "capsules", ROOT / "service" / "wire")
     assert CLIENTS["requires-python"] == f">={shipped}"
 
 

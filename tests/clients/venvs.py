@@ -54,9 +54,10 @@ def build(name: str, top: Path) -> Path:
     which, lowest = VENVS[name]
     source = top / "source"
     shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
-    shutil.copytree(
-        ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
-    )
+    for package in (("service", "wire"), ("capsules",)):
+        shutil.copytree(
+            ROOT.joinpath(*package), source.joinpath(*package), ignore=shutil.ignore_patterns("__pycache__")
+        )
     env = top / "venv"
     subprocess.run([str(python_of(which)), "-m", "venv", str(env)], check=True, timeout=120)
     pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
