@@ -10,6 +10,7 @@ The left arm is the mirror image of the right through the x-z plane.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import torch
 
@@ -155,26 +156,19 @@ class HumanArm(SerialArm):
 
     def inverse(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> IKSolution:
         """Closed-form IK of palm poses [..., 4, 4] in the shoulder frame: q [..., N, 7], valid [..., N], and each
-        solution's swivel angle and swivel sample spacing [..., N].
+        solution's swivel angle and swivel sample spacing [..., N] (zero for a target without a solution).
 
         N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
         is within the joint limits and reaches its target; an unreachable target has no valid solution.
         """
         check_transforms(base_T_palm, "base_T_palm")
-        if not isinstance(swivel_samples, int) or swivel_samples < 1:
-            raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
         batch = base_T_palm.shape[:-2]
         flat = base_T_palm.reshape(-1, 4, 4)
-        base_T_hand = flat @ invert(self.hand_T_palm.to(flat.dtype))
-        B, N = flat.shape[0], solutions_per_target(self.geometry, swivel_samples)
+        B, N = flat.shape[0], self._solutions_per_target(swivel_samples)
         q = flat.new_zeros(B, N, 7)
         valid = torch.zeros(B, N, dtype=torch.bool)
         swivel, step = flat.new_zeros(B, N), flat.new_zeros(B, N)
-        # Only wrists within the elbow's reach are solved; chunks keep intermediates in cache (~1.3x faster).
-        reachable = within_reach(base_T_hand[:, :3, 3], self.geometry).nonzero().squeeze(-1)
-        for index in reachable.split(IK_CHUNK):
-            chunk = base_T_hand[index]
-            part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+        for index, part in self._solve_chunks(flat, swivel_samples):
             assert part.swivel is not None and part.swivel_step is not None  # the closed form gives both
             q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
         return IKSolution(
@@ -183,6 +177,41 @@ class HumanArm(SerialArm):
             swivel=swivel.reshape(*batch, N),
             swivel_step=step.reshape(*batch, N),
         )
+
+    def inverse_solvable(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> tuple[torch.Tensor, IKSolution]:
+        """`inverse` of palm poses [B, 4, 4], kept for the targets that may have a solution only: their indices
+        [M] and their solutions [M, N]; every other target has none. A plan's targets are mostly out of reach or
+        of the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result.
+
+        The poses are not checked (a planner's are products of checked object poses and grasps: checking each
+        of them cost a fifth of the IK); `inverse` checks its own."""
+        N = self._solutions_per_target(swivel_samples)
+        indices, parts = [torch.zeros(0, dtype=torch.long)], []
+        empty = base_T_palm.new_zeros(0, N)
+        parts.append(IKSolution(empty.new_zeros(0, N, 7), torch.zeros(0, N, dtype=torch.bool), empty, empty))
+        for index, part in self._solve_chunks(base_T_palm, swivel_samples):
+            indices.append(index)
+            parts.append(part)
+        names = ("q", "valid", "swivel", "swivel_step")
+        return torch.cat(indices), IKSolution(*(torch.cat([getattr(p, name) for p in parts]) for name in names))
+
+    def _solutions_per_target(self, swivel_samples: int) -> int:
+        if not isinstance(swivel_samples, int) or swivel_samples < 1:
+            raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
+        return solutions_per_target(self.geometry, swivel_samples)
+
+    def _solve_chunks(
+        self, base_T_palm: torch.Tensor, swivel_samples: int
+    ) -> Iterator[tuple[torch.Tensor, IKSolution]]:
+        """The closed form on palm poses [B, 4, 4] in chunks: each chunk's solvable targets (indices into the
+        batch) and their solutions. Only wrists within the elbow's reach are solved; chunks keep intermediates in
+        cache (~1.3x faster)."""
+        base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
+        reachable = within_reach(base_T_hand[:, :3, 3], self.geometry).nonzero().squeeze(-1)
+        for index in reachable.split(IK_CHUNK):
+            chunk = base_T_hand[index]
+            found, part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+            yield index[found], part
 
     def swivel(self, q: torch.Tensor) -> torch.Tensor:
         """Swivel angle [...] in [0, 2pi) of configurations [..., 7], in the convention of `inverse`."""

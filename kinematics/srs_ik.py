@@ -274,9 +274,13 @@ def within_reach(base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Ten
 
 def solve(
     base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
-) -> IKSolution:
-    """All solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame: q [B, N, 7],
-    valid [B, N], and each solution's swivel angle and the spacing of the swivel samples on its branch."""
+) -> tuple[torch.Tensor, IKSolution]:
+    """Solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame, of the targets that
+    have a feasible swivel arc only (every other target has no solution): their indices [M] into the batch, and
+    q [M, N, 7], valid [M, N], each solution's swivel angle and the spacing of the swivel samples on its branch.
+
+    Sampling the arcs and computing the joint values cost more than finding the arcs, and most of a plan's
+    targets have none (the joint limits), so those targets are dropped before."""
     dtype = base_R_wrist.dtype
     B, S = base_R_wrist.shape[0], swivel_samples
     shoulder_limits = geometry.euler_limits(SHOULDER).to(dtype)
@@ -322,6 +326,12 @@ def solve(
     feasible = torch.stack([shoulder_ok[i] & wrist_ok[j] for i, j in combos], 1)  # [B, C, M]
     feasible &= elbow_ok[:, None, None] & (lengths > 0).unsqueeze(1)
 
+    # Only targets with a feasible arc go on (all of them, without a copy, when every one has one).
+    index = feasible.flatten(1).any(-1).nonzero().squeeze(-1)
+    if index.shape[0] < B:
+        feasible, starts, lengths, elbow = feasible[index], starts[index], lengths[index], elbow[index]
+        shoulder_coefficients, wrist_coefficients = shoulder_coefficients[index], wrist_coefficients[index]
+
     # Spread S samples over the feasible length; each interval's first arc gets an extra share `bonus` equal
     # to the sample spacing, so that with fewer intervals than samples every interval receives a sample.
     arc = lengths.unsqueeze(1) * feasible
@@ -357,12 +367,12 @@ def solve(
     elbow_q = elbow.clamp(elbow_low, elbow_high)[:, None, None].expand_as(psi)
     q = torch.stack((*shoulder_q, elbow_q, *wrist_q), -1)
     valid = shoulder_in & wrist_in & feasible.gather(-1, segment) & (total > 0)
-    N = psi.shape[1] * S
-    return IKSolution(
-        q=q.reshape(B, N, 7),
-        valid=valid.reshape(B, N),
-        swivel=psi.reshape(B, N),
-        swivel_step=spacing.expand_as(psi).reshape(B, N),
+    M, N = psi.shape[0], psi.shape[1] * S
+    return index, IKSolution(
+        q=q.reshape(M, N, 7),
+        valid=valid.reshape(M, N),
+        swivel=psi.reshape(M, N),
+        swivel_step=spacing.expand_as(psi).reshape(M, N),
     )
 
 

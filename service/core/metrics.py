@@ -54,6 +54,27 @@ def reduce_solutions(cost: torch.Tensor, valid: torch.Tensor, lam: float) -> Gra
     )
 
 
+def reduce_targets(
+    cost: torch.Tensor, valid: torch.Tensor, target: torch.Tensor, shape: tuple[int, int], lam: float
+) -> GraspStats:
+    """`reduce_solutions` of poses x grasps `shape` (P, K) from the solutions of some of their targets only:
+    costs [M, N] (valid [M, N]) of targets `target` [M] (p * K + k, distinct); the others have none."""
+    P, K = shape
+    cost = cost.to(DTYPE)
+    pose = target // K
+    least = torch.where(valid, cost, torch.inf).amin(-1)
+    shift = torch.full((P,), torch.inf, dtype=DTYPE).scatter_reduce(0, pose, least, "amin")
+    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    weight = torch.where(valid, torch.exp(-lam * (cost - shift[pose, None])), torch.zeros_like(cost))
+    zero_cost = torch.where(valid, cost, torch.zeros_like(cost))
+    sums = torch.zeros(4, P * K, dtype=DTYPE)
+    sums[:, target] = torch.stack(
+        (valid.sum(-1).to(DTYPE), weight.sum(-1), (weight * zero_cost).sum(-1), zero_cost.sum(-1))
+    )
+    count, Z, E, S = sums.view(4, P, K)
+    return GraspStats(count=count, Z=Z, E=E, S=S, shift=shift)
+
+
 @dataclass
 class GoalCosts:
     """Per human grasp [K]: configurations at the goals, expected goal cost (lam) and mean goal cost (lam = 0),

@@ -20,7 +20,7 @@ from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet, discretise
-from service.core.metrics import DTYPE, CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_solutions
+from service.core.metrics import DTYPE, CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_targets
 from service.core.problem import (
     GoalSolutions,
     Problem,
@@ -28,7 +28,7 @@ from service.core.problem import (
     fill,
     per_chunk,
     solve_goals,
-    solve_person,
+    solve_person_targets,
 )
 from service.core.scene import HandoverRegion
 
@@ -66,9 +66,10 @@ def score_candidates(
     hand = GraspStats(count, Z, E, S, shift=torch.zeros(P, dtype=DTYPE))
     for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
-        rows = slice(start, start + chunk)
-        solutions = solve_person(problem, poses[rows], grasps.human.object_T_grasp)
-        part = reduce_solutions(solutions.cost, solutions.valid, problem.rationality)
+        rows = slice(start, min(start + chunk, P))
+        solutions = solve_person_targets(problem, poses[rows], grasps.human.object_T_grasp)
+        shape = (rows.stop - start, K)
+        part = reduce_targets(solutions.cost, solutions.valid, solutions.target, shape, problem.rationality)
         del solutions
         fill(hand, part, rows)
         del part

@@ -108,6 +108,30 @@ def solve_person(problem: Problem, world_T_object: torch.Tensor, object_T_palm: 
 
 
 @dataclass
+class TargetSolutions:
+    """Human IK solutions of the targets (object pose p, grasp k of K) that may have any, in a flat order:
+    `target` [M] (p * K + k), q [M, N, 7], valid and cost [M, N]; every other target has no solution."""
+
+    target: torch.Tensor
+    q: torch.Tensor
+    valid: torch.Tensor
+    cost: torch.Tensor
+
+
+def solve_person_targets(
+    problem: Problem, world_T_object: torch.Tensor, object_T_palm: torch.Tensor
+) -> TargetSolutions:
+    """`solve_person` of every object pose [P, 4, 4] with every grasp [K, 4, 4], keeping only the targets that
+    may have a solution (most of a plan's are out of the arm's reach or its joint limits)."""
+    shoulder_T_world = invert(problem.person.world_T_shoulder)
+    shoulder_T_palm = (shoulder_T_world @ world_T_object)[:, None] @ object_T_palm[None]
+    target, solution = problem.person.arm.inverse_solvable(
+        shoulder_T_palm.reshape(-1, 4, 4).float(), problem.swivel_samples
+    )
+    return TargetSolutions(target, solution.q, solution.valid, problem.cost(solution.q))
+
+
+@dataclass
 class GoalSolutions:
     """Goal IK of every human grasp at every goal ([K, G, N]) and the per-grasp goal costs."""
 

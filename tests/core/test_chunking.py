@@ -19,7 +19,7 @@ from kinematics.se3 import invert
 from service.core import detail as detail_module
 from service.core import planner
 from service.core import problem as problem_module
-from service.core.problem import Solutions
+from service.core.problem import Solutions, TargetSolutions
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.problems import build_problem, region
 from service.runtime.responses import plan_response
@@ -48,10 +48,18 @@ def solve_person_float64(problem, world_T_object, object_T_palm):
     return Solutions(solution.q, solution.valid, problem.cost(solution.q))
 
 
+def solve_person_targets_float64(problem, world_T_object, object_T_palm):
+    """`solve_person_targets` with the IK in float64."""
+    shoulder_T_palm = (invert(problem.person.world_T_shoulder) @ world_T_object)[:, None] @ object_T_palm[None]
+    target, solution = problem.person.arm.inverse_solvable(shoulder_T_palm.reshape(-1, 4, 4), problem.swivel_samples)
+    return TargetSolutions(target, solution.q, solution.valid, problem.cost(solution.q))
+
+
 @pytest.fixture
 def float64_ik(monkeypatch):
-    for module in (problem_module, planner, detail_module):
+    for module in (problem_module, detail_module):
         monkeypatch.setattr(module, "solve_person", solve_person_float64)
+    monkeypatch.setattr(planner, "solve_person_targets", solve_person_targets_float64)
 
 
 def tensors(value, prefix=""):
@@ -144,15 +152,19 @@ def test_batches_are_bounded_in_solutions_whatever_the_swivel_samples(swivel_sam
     limit = 4 * K * N + 7  # four poses or goals a batch
     monkeypatch.setattr(problem_module, "IK_SOLUTIONS_PER_CHUNK", limit)
     batches: list[int] = []
-    solve = problem_module.solve_person
+    solve, solve_targets = problem_module.solve_person, problem_module.solve_person_targets
 
     def counted(problem, world_T_object, object_T_palm):
         solutions = solve(problem, world_T_object, object_T_palm)
         batches.append(solutions.valid.numel())
         return solutions
 
+    def counted_targets(problem, world_T_object, object_T_palm):  # the solutions its targets may have
+        batches.append(world_T_object.shape[0] * object_T_palm.shape[0] * problem.solutions_per_target)
+        return solve_targets(problem, world_T_object, object_T_palm)
+
     monkeypatch.setattr(problem_module, "solve_person", counted)
-    monkeypatch.setattr(planner, "solve_person", counted)
+    monkeypatch.setattr(planner, "solve_person_targets", counted_targets)
     goals = problem_module.solve_goals(problem, grasps.human)
     assert batches == [4 * K * N, 4 * K * N, K * N]  # 9 goals: 4 + 4 + 1
     batches.clear()

@@ -6,7 +6,7 @@ import random
 import pytest
 import torch
 
-from service.core.metrics import candidate_metrics, goal_costs, ranking, reduce_solutions
+from service.core.metrics import candidate_metrics, goal_costs, ranking, reduce_solutions, reduce_targets
 
 
 def random_problem(seed: int, P=3, K=5, N=4, R=4, G=2):
@@ -167,3 +167,18 @@ def test_pooled_average_counts_a_regrasp_per_handover_configuration():
     metrics = candidate_metrics(hand, free, goals)
     assert metrics.average_pooled[0, 0].item() == pytest.approx((0.2 + 0.4 + 5.0 + 5.0) / 4)
     assert metrics.average[0, 0].item() == pytest.approx(0.3 + 5.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_reducing_the_solvable_targets_only_equals_reducing_every_target(seed):
+    """`reduce_targets` (the planner's: solutions of some targets, the others none) against `reduce_solutions`
+    over the dense [P, K, N] block, the missing targets invalid: the same sums and shifts, exactly."""
+    cost, valid, _, _, _ = random_problem(seed, P=4, K=6, N=5)
+    cost, valid = torch.tensor(cost, dtype=torch.float64), torch.tensor(valid)
+    kept = torch.rand(4 * 6, generator=torch.Generator().manual_seed(seed)) < 0.5
+    valid = valid & kept.view(4, 6, 1)
+    dense = reduce_solutions(cost, valid, 10.0)
+    target = kept.nonzero().squeeze(-1)
+    sparse = reduce_targets(cost.view(24, 5)[target], valid.view(24, 5)[target], target, (4, 6), 10.0)
+    for name in ("count", "Z", "E", "S", "shift"):
+        assert torch.equal(getattr(sparse, name), getattr(dense, name)), name

@@ -147,3 +147,22 @@ def test_bad_arguments_are_rejected(right_arm):
         right_arm.forward(torch.full((7,), float("nan")))
     with pytest.raises(PoseError, match=r"\[\.\.\., 7\]"):
         right_arm.forward(torch.zeros(6))
+
+
+def test_the_solvable_targets_carry_every_solution_of_the_dense_result(right_arm):
+    """`inverse_solvable` keeps the targets that may have a solution (in and out of reach, in and out of the
+    joint limits here) with the same solutions as `inverse`; every target it leaves out has none there."""
+    q0 = random_configurations(right_arm.joint_limits, 300, seed=21)
+    reachable = right_arm.forward(q0)
+    twisted = reachable.clone()
+    twisted[:, :3, :3] = reachable[:, :3, :3] @ rot_x(torch.tensor(2.5, dtype=torch.float64))  # mostly past the wrist
+    far = reachable.clone()
+    far[:, :3, 3] *= 3.0
+    targets = torch.cat((reachable, twisted, far))
+    dense = right_arm.inverse(targets)
+    index, solvable = right_arm.inverse_solvable(targets)
+    left_out = torch.ones(targets.shape[0], dtype=torch.bool)
+    left_out[index] = False
+    assert not dense.valid[left_out].any() and left_out[300:].sum() > 100
+    assert torch.equal(solvable.valid, dense.valid[index]) and dense.valid[index].any(-1).float().mean() > 0.9
+    assert torch.equal(solvable.q, dense.q[index]) and torch.equal(solvable.swivel, dense.swivel[index])

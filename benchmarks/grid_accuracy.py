@@ -1,0 +1,123 @@
+"""What the search grids cost in accuracy: the default plan (mug, one goal) at several human grasp grids, swivel
+samples and handover orientations, each variant's best plans re-evaluated on a fine reference grid. Prints JSON.
+
+    .venv/bin/python benchmarks/grid_accuracy.py [--top-k 5]
+
+For each variant: its human IK targets, its scoring time (process CPU seconds, one torch thread, so that other
+work on the machine does not move it), its best plan's expected cost as the variant computes it and as the
+reference grid computes it for the same candidate (`metric_error`), and `regret`, the reference expected cost
+of the variant's best plan less that of the reference's own best plan (what the coarse grid loses in the plan
+it chooses). `same_top` counts the variant's top plans that are among the default grid's top plans.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+from typing import Any
+
+import torch
+
+from service.core import planner
+from service.runtime.problems import build_problem, region
+from service.wire import PlanRequest
+
+BASE: dict[str, Any] = {"object": "mug", "goals": ["shelf_right_upright"]}
+REFERENCE: dict[str, Any] = {
+    "human_resolution": {"metres": 0.01, "radians": math.pi / 16},
+    "swivel_samples": 32,
+    "region": {"orientations": 64},
+}
+VARIANTS: dict[str, dict[str, Any]] = {
+    "human 0.02 m / pi/8, 32 orientations (issue 13)": {
+        "human_resolution": {"metres": 0.02, "radians": math.pi / 8},
+        "region": {"orientations": 32},
+    },
+    "human 0.04 m / pi/8": {"human_resolution": {"metres": 0.04, "radians": math.pi / 8}},
+    "human 0.04 m / pi/6": {"human_resolution": {"metres": 0.04, "radians": math.pi / 6}},
+    "human 0.02 m / pi/4": {"human_resolution": {"metres": 0.02, "radians": math.pi / 4}},
+    "human 0.04 m / pi/4": {"human_resolution": {"metres": 0.04, "radians": math.pi / 4}},
+    "human 0.04 m / pi/8, 8 swivel samples": {
+        "human_resolution": {"metres": 0.04, "radians": math.pi / 8},
+        "swivel_samples": 8,
+    },
+    "human 0.04 m / pi/8, 16 orientations": {
+        "human_resolution": {"metres": 0.04, "radians": math.pi / 8},
+        "region": {"orientations": 16},
+    },
+    "defaults": {},
+    "reference": REFERENCE,
+}
+
+
+def chosen(body: dict[str, Any], top_k: int) -> dict[str, Any]:
+    """Plan `body`; its best plans as (world_T_object, object_T_tool) with the variant's own expected cost."""
+    request = PlanRequest.model_validate(BASE | body | {"top_k": top_k})
+    problem = build_problem(request)
+    cpu = time.process_time()
+    scored = planner.search(problem, region(request.region))
+    score_cpu = time.process_time() - cpu
+    selection = planner.select(problem, scored, "expected", top_k)
+    plans = [
+        (scored.poses[r.pose_index], scored.grasps.robot.object_T_grasp[r.robot_grasp_index], r.detail.metrics)
+        for r in selection.ranked
+    ]
+    return {
+        "human_grasps": len(scored.grasps.human),
+        "orientations": request.region.orientations,
+        "swivel_samples": request.swivel_samples,
+        "human_ik_targets": scored.poses.shape[0] * len(scored.grasps.human),
+        "score_cpu_s": score_cpu,
+        "plans": plans,
+    }
+
+
+def reference_expected(reference: Any, world_T_object: torch.Tensor, object_T_tool: torch.Tensor) -> float:
+    evaluation = planner.evaluate(reference, world_T_object, object_T_tool)
+    assert evaluation.detail is not None, evaluation.reason
+    return float(evaluation.detail.metrics.expected[0, 0])
+
+
+def same_candidate(a: tuple, b: tuple) -> bool:
+    return bool(torch.allclose(a[0], b[0]) and torch.allclose(a[1], b[1]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--top-k", type=int, default=5)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    reference = build_problem(PlanRequest.model_validate(BASE | REFERENCE))
+    results = {name: chosen(body, args.top_k) for name, body in VARIANTS.items()}
+    best_reference = reference_expected(reference, *results["reference"]["plans"][0][:2])
+    default_plans = results["defaults"]["plans"]
+    rows = []
+    for name, result in results.items():
+        own = [float(metrics.expected[0, 0]) for _, _, metrics in result["plans"]]
+        again = [reference_expected(reference, pose, tool) for pose, tool, _ in result["plans"]]
+        errors = [abs(a - b) / b for a, b in zip(own, again, strict=True)]
+        rows.append(
+            {"variant": name}
+            | {k: v for k, v in result.items() if k != "plans"}
+            | {
+                "best_expected_own": own[0],
+                "best_expected_reference": again[0],
+                "metric_error_best": errors[0],
+                "metric_error_median_top": statistics.median(errors),
+                "regret": again[0] - best_reference,
+                "regret_relative": (again[0] - best_reference) / best_reference,
+                "same_top_as_defaults": sum(any(same_candidate(p, d) for d in default_plans) for p in result["plans"]),
+            }
+        )
+    print(
+        json.dumps(
+            {"benchmark": "grid_accuracy", "top_k": args.top_k, "reference": REFERENCE, "variants": rows}, indent=2
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
