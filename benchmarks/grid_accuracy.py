@@ -6,8 +6,9 @@ samples and handover orientations, each variant's best plans re-evaluated on a f
 For each variant: its human IK targets, its scoring time (process CPU seconds, one torch thread, so that other
 work on the machine does not move it), its best plan's expected cost as the variant computes it and as the
 reference grid computes it for the same candidate (`metric_error`), and `regret`, the reference expected cost
-of the variant's best plan less that of the reference's own best plan (what the coarse grid loses in the plan
-it chooses). `same_top` counts the variant's top plans that are among the default grid's top plans.
+of the variant's best plan less the least reference expected cost of any variant's best plan (what the grid
+loses in the plan it chooses; the orientation grids are not nested, so the best known plan stands in for the
+optimum). `same_top` counts the variant's top plans that are among the default grid's top plans.
 """
 
 from __future__ import annotations
@@ -26,28 +27,21 @@ from service.runtime.problems import build_problem, region
 from service.wire import PlanRequest
 
 BASE: dict[str, Any] = {"object": "mug", "goals": ["shelf_right_upright"]}
-REFERENCE: dict[str, Any] = {
-    "human_resolution": {"metres": 0.01, "radians": math.pi / 16},
-    "swivel_samples": 32,
-    "region": {"orientations": 64},
-}
+REFERENCE: dict[str, Any] = {"human_resolution": {"metres": 0.01, "radians": math.pi / 16}, "swivel_samples": 32}
+
+
+def human(metres: float, radians: float, **more: Any) -> dict[str, Any]:
+    return {"human_resolution": {"metres": metres, "radians": radians}} | more
+
+
 VARIANTS: dict[str, dict[str, Any]] = {
-    "human 0.02 m / pi/8, 32 orientations (issue 13)": {
-        "human_resolution": {"metres": 0.02, "radians": math.pi / 8},
-        "region": {"orientations": 32},
-    },
-    "human 0.04 m / pi/8": {"human_resolution": {"metres": 0.04, "radians": math.pi / 8}},
-    "human 0.04 m / pi/6": {"human_resolution": {"metres": 0.04, "radians": math.pi / 6}},
-    "human 0.02 m / pi/4": {"human_resolution": {"metres": 0.02, "radians": math.pi / 4}},
-    "human 0.04 m / pi/4": {"human_resolution": {"metres": 0.04, "radians": math.pi / 4}},
-    "human 0.04 m / pi/8, 8 swivel samples": {
-        "human_resolution": {"metres": 0.04, "radians": math.pi / 8},
-        "swivel_samples": 8,
-    },
-    "human 0.04 m / pi/8, 16 orientations": {
-        "human_resolution": {"metres": 0.04, "radians": math.pi / 8},
-        "region": {"orientations": 16},
-    },
+    "human 0.02 m / pi/8 (issue 13's defaults)": human(0.02, math.pi / 8),
+    "human 0.04 m / pi/8": human(0.04, math.pi / 8),
+    "human 0.04 m / pi/6": human(0.04, math.pi / 6),
+    "human 0.04 m / pi/4": human(0.04, math.pi / 4),
+    "human 0.04 m / pi/6, 8 swivel samples": human(0.04, math.pi / 6, swivel_samples=8),
+    "human 0.04 m / pi/6, 16 orientations": human(0.04, math.pi / 6, region={"orientations": 16}),
+    "human 0.04 m / pi/6, 64 orientations": human(0.04, math.pi / 6, region={"orientations": 64}),
     "defaults": {},
     "reference": REFERENCE,
 }
@@ -92,23 +86,27 @@ def main() -> None:
     torch.set_num_threads(1)
     reference = build_problem(PlanRequest.model_validate(BASE | REFERENCE))
     results = {name: chosen(body, args.top_k) for name, body in VARIANTS.items()}
-    best_reference = reference_expected(reference, *results["reference"]["plans"][0][:2])
     default_plans = results["defaults"]["plans"]
+    rechecked_all = {
+        name: [reference_expected(reference, pose, tool) for pose, tool, _ in result["plans"]]
+        for name, result in results.items()
+    }
+    best_reference = min(values[0] for values in rechecked_all.values())
     rows = []
     for name, result in results.items():
         own = [float(metrics.expected[0, 0]) for _, _, metrics in result["plans"]]
-        again = [reference_expected(reference, pose, tool) for pose, tool, _ in result["plans"]]
-        errors = [abs(a - b) / b for a, b in zip(own, again, strict=True)]
+        rechecked = rechecked_all[name]
+        errors = [abs(a - b) / b for a, b in zip(own, rechecked, strict=True)]
         rows.append(
             {"variant": name}
             | {k: v for k, v in result.items() if k != "plans"}
             | {
                 "best_expected_own": own[0],
-                "best_expected_reference": again[0],
+                "best_expected_reference": rechecked[0],
                 "metric_error_best": errors[0],
                 "metric_error_median_top": statistics.median(errors),
-                "regret": again[0] - best_reference,
-                "regret_relative": (again[0] - best_reference) / best_reference,
+                "regret": rechecked[0] - best_reference,
+                "regret_relative": (rechecked[0] - best_reference) / best_reference,
                 "same_top_as_defaults": sum(any(same_candidate(p, d) for d in default_plans) for p in result["plans"]),
             }
         )

@@ -1,24 +1,27 @@
-"""Human-arm IK throughput: the closed form beside pytorch-kinematics' PseudoInverseIK on the same targets.
+"""Human-arm IK throughput: the closed form beside pytorch-kinematics' PseudoInverseIK on the same targets, and
+beside the previous implementation's closed form (a `git worktree` of `--baseline`, main by default).
 
-Each (solver, batch size) runs in a fresh process so that its peak RSS is its own. Prints one JSON document.
+Each (tree, solver, batch size) runs in a fresh process so that its peak RSS is its own, the trees alternately.
+Prints one JSON document.
 
-    .venv/bin/python benchmarks/ik_throughput.py [--sizes 1 1000 100000] [--repeats 5]
+    .venv/bin/python benchmarks/ik_throughput.py [--sizes 1 1000 100000] [--repeats 5] [--baseline main]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import platform
 import statistics
 import time
+from pathlib import Path
 
 import torch
+from baseline import TREE, baseline_tree, run_in
 from memory import peak_rss_kib, reset_peak_rss
 
 
-def _measure(solver: str, size: int, repeats: int, queue) -> None:
+def measure(solver: str, size: int, repeats: int) -> dict:
     from kinematics import HumanArm, solve_numeric
 
     arm = HumanArm()
@@ -51,21 +54,20 @@ def _measure(solver: str, size: int, repeats: int, queue) -> None:
         seconds.append(time.perf_counter() - start)
     assert solution is not None
     median = statistics.median(seconds)
-    queue.put(
-        {
-            "solver": solver,
-            "targets": size,
-            "repeats": repeats,
-            "median_s": median,
-            "targets_per_s": size / median,
-            "solutions_per_s": float(solution.valid.sum()) / median,
-            "success_rate": float(solution.valid.any(-1).float().mean()),
-            "solutions_per_target": float(solution.valid.sum()) / size,
-            "rss_before_mb": baseline_rss / 1024,
-            "peak_rss_mb": peak_rss_kib() / 1024,
-            "peak_rss_increase_mb": (peak_rss_kib() - baseline_rss) / 1024,
-        }
-    )
+    return {
+        "solver": solver,
+        "targets": size,
+        "repeats": repeats,
+        "median_s": median,
+        "per_call_ms": 1e3 * median,
+        "targets_per_s": size / median,
+        "solutions_per_s": float(solution.valid.sum()) / median,
+        "success_rate": float(solution.valid.any(-1).float().mean()),
+        "solutions_per_target": float(solution.valid.sum()) / size,
+        "rss_before_mb": baseline_rss / 1024,
+        "peak_rss_mb": peak_rss_kib() / 1024,
+        "peak_rss_increase_mb": (peak_rss_kib() - baseline_rss) / 1024,
+    }
 
 
 def main() -> None:
@@ -73,28 +75,32 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 1000, 100_000])
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per closed-form case (median)")
     parser.add_argument("--numeric-repeats", type=int, default=1, help="timed runs per numeric case")
+    parser.add_argument("--baseline", default="main", help="git revision of the previous implementation")
+    parser.add_argument("--measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    context = multiprocessing.get_context("spawn")
+    if args.measure:
+        print(json.dumps(measure(**json.loads(args.measure))))
+        return
+    here = Path(__file__)
     rows = []
+    with baseline_tree(args.baseline) as (baseline, revision):
+        for size in args.sizes:
+            for solver in ("closed_form_float32", "closed_form_float64", "pytorch_kinematics_pseudo_inverse"):
+                closed = solver.startswith("closed")
+                repeats = max(args.repeats if closed else args.numeric_repeats, 20 if size == 1 else 1)
+                job = {"solver": solver, "size": size, "repeats": repeats}
+                for name, tree in (("baseline", baseline), ("now", TREE)) if closed else (("now", TREE),):
+                    rows.append({"tree": name} | run_in(tree, here, job))
     for size in args.sizes:
-        for solver in ("closed_form_float32", "closed_form_float64", "pytorch_kinematics_pseudo_inverse"):
-            repeats = args.repeats if solver.startswith("closed") else args.numeric_repeats
-            if size == 1:
-                repeats = max(repeats, 20)
-            queue = context.Queue()
-            process = context.Process(target=_measure, args=(solver, size, repeats, queue))
-            process.start()
-            rows.append(queue.get())
-            process.join()
-    for size in args.sizes:
-        by_solver = {row["solver"]: row for row in rows if row["targets"] == size}
-        numeric = by_solver["pytorch_kinematics_pseudo_inverse"]["targets_per_s"]
-        for row in by_solver.values():
-            row["speedup_vs_numeric"] = row["targets_per_s"] / numeric
+        numeric = next(r for r in rows if r["targets"] == size and not r["solver"].startswith("closed"))
+        for row in rows:
+            if row["targets"] == size:
+                row["speedup_vs_numeric"] = row["targets_per_s"] / numeric["targets_per_s"]
     print(
         json.dumps(
             {
                 "benchmark": "human_ik_throughput",
+                "baseline": f"{args.baseline} ({revision})",
                 "machine": {
                     "cpu_threads": torch.get_num_threads(),
                     "torch": torch.__version__,

@@ -1,9 +1,15 @@
-"""Latency of the default plan (mug, one goal) and how it grows with the number of candidates. Prints JSON.
+"""Latency of the default plan (mug, one goal) beside the previous implementation, and how the scoring grows with
+the number of candidates. Prints JSON.
 
-    .venv/bin/python benchmarks/plan_latency.py [--runs 10]
+    .venv/bin/python benchmarks/plan_latency.py [--runs 5] [--rounds 3] [--baseline main]
 
-The default plan is the README's default request; the curve varies the number of object orientations (so the
-number of candidates) at the default resolution. Peak RSS is the process's own (it includes torch, ~300 MB).
+The previous implementation is a `git worktree` of `--baseline` (main by default), made for the run and removed
+after it. Each measurement is a fresh process (this script with `--measure`, the tree to import on PYTHONPATH),
+the two trees alternately, `--rounds` times: the baseline with its own defaults, the baseline with this tree's
+defaults spelled out in the request, and this tree, so that the code's share and the grid's share of the change
+show apart, and the ranked plans of the same request can be compared. The curve varies the number of handover
+orientations (so of candidates) at this tree's defaults, up to about 10^6 candidates. Peak RSS is the process's
+own (it includes torch, ~300 MB).
 """
 
 from __future__ import annotations
@@ -12,17 +18,25 @@ import argparse
 import json
 import statistics
 import time
+from pathlib import Path
+from typing import Any
 
-import torch
-from memory import peak_rss_kib, reset_peak_rss
-from scipy import stats
+from baseline import TREE, baseline_tree, run_in
 
-from service.runtime.planning import run_plan
-from service.wire import PlanRequest
+DEFAULT: dict[str, Any] = {"object": "mug", "goals": ["shelf_right_upright"]}
 
 
-def timed(request: PlanRequest, runs: int) -> dict:
-    run_plan(request)  # warm-up: first-call set-up and caches
+def measure(body: dict[str, Any], runs: int, warm_up: bool) -> dict[str, Any]:
+    """Time `runs` plans of `body` in this process (the tree on PYTHONPATH): latency, phases, peak RSS, plans."""
+    import torch
+    from memory import peak_rss_kib, reset_peak_rss
+
+    from service.runtime.planning import run_plan
+    from service.wire import PlanRequest
+
+    request = PlanRequest.model_validate(body)
+    if warm_up:
+        run_plan(request)  # first-call set-up and caches
     before = reset_peak_rss()
     seconds, scoring, response = [], [], None
     for _ in range(runs):
@@ -31,40 +45,97 @@ def timed(request: PlanRequest, runs: int) -> dict:
         seconds.append(time.perf_counter() - start)
         scoring.append(response.timings_s["score"])
     assert response is not None and response.plans, response
-    ordered = sorted(seconds)
     return {
+        "threads": torch.get_num_threads(),
         "candidates": response.candidates,
+        "human_grasps": response.human_grasps,
         "human_ik_targets": response.handover_poses * response.human_grasps,
+        "runs": runs,
         "p50_s": statistics.median(seconds),
-        "p90_s": ordered[max(0, round(0.9 * len(ordered)) - 1)],
-        "min_s": ordered[0],
+        "min_s": min(seconds),
         "score_p50_s": statistics.median(scoring),
-        "candidates_per_s": response.candidates / statistics.median(seconds),
+        "score_us_per_candidate": 1e6 * statistics.median(scoring) / response.candidates,
         "checked_for_reach": response.checked_for_reach,
         "peak_rss_mb": peak_rss_kib() / 1024,
         "peak_rss_increase_mb": (peak_rss_kib() - before) / 1024,
         "phases_s": {k: round(v, 4) for k, v in response.timings_s.items()},
+        "plans": [
+            {
+                "robot_grasp_index": plan.robot_grasp_index,
+                "world_T_object": plan.world_T_object.model_dump(),
+                "expected_total_cost": plan.expected_total_cost,
+            }
+            for plan in response.plans
+        ],
     }
+
+
+def current_defaults() -> dict[str, Any]:
+    """This tree's request defaults that set the grid, spelled out (so that an older tree plans the same)."""
+    from service.wire import PlanRequest
+
+    request = PlanRequest.model_validate(DEFAULT)
+    return DEFAULT | request.model_dump(include={"human_resolution", "robot_resolution", "swivel_samples", "region"})
+
+
+def same_plans(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """The same ranked plans: grasps and poses equal, expected costs within float32 rounding."""
+    return len(a["plans"]) == len(b["plans"]) and all(
+        x["robot_grasp_index"] == y["robot_grasp_index"]
+        and all(
+            abs(u - v) < 1e-6
+            for part in ("position", "orientation")
+            for u, v in zip(x["world_T_object"][part].values(), y["world_T_object"][part].values(), strict=True)
+        )
+        and abs(x["expected_total_cost"] - y["expected_total_cost"]) <= 1e-5 * abs(y["expected_total_cost"])
+        for x, y in zip(a["plans"], b["plans"], strict=True)
+    )
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Medians over rounds of the per-process medians; the rest from the last round."""
+    last = dict(rows[-1])
+    last["p50_s_per_round"] = [round(row["p50_s"], 4) for row in rows]
+    for key in ("p50_s", "score_p50_s", "score_us_per_candidate", "peak_rss_mb", "peak_rss_increase_mb"):
+        last[key] = statistics.median(row[key] for row in rows)
+    return last
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", type=int, default=10)
-    parser.add_argument("--orientations", type=int, nargs="+", default=[8, 16, 32, 64, 128])
+    parser.add_argument("--runs", type=int, default=5, help="timed plans per process, after a warm-up")
+    parser.add_argument("--rounds", type=int, default=3, help="alternations of the trees")
+    parser.add_argument("--baseline", default="main", help="git revision of the previous implementation")
+    parser.add_argument("--orientations", type=int, nargs="+", default=[8, 32, 128, 512, 608])
+    parser.add_argument("--measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    default = PlanRequest(object="mug", goals=["shelf_right_upright"])
-    result = {"benchmark": "plan_latency", "threads": torch.get_num_threads(), "default": timed(default, args.runs)}
-    curve = []
-    for count in args.orientations:
-        request = default.model_copy(update={"region": default.region.model_copy(update={"orientations": count})})
-        curve.append({"orientations": count} | timed(request, max(3, args.runs // 2)))
-    fit = stats.linregress([c["candidates"] for c in curve], [c["p50_s"] for c in curve])
-    result["curve"] = curve
-    result["linear_fit"] = {
-        "seconds_per_1000_candidates": fit.slope * 1000,
-        "intercept_s": fit.intercept,
-        "r_squared": fit.rvalue**2,
-    }
+    if args.measure:
+        job = json.loads(args.measure)
+        bodies = enumerate(job["bodies"])
+        print(json.dumps([measure(body, job["runs"], job["warm_up_each"] or i == 0) for i, body in bodies]))
+        return
+
+    new_defaults = current_defaults()
+    here = Path(__file__)
+    cases: dict[str, list[dict[str, Any]]] = {"baseline": [], "baseline_new_grid": [], "now": []}
+    with baseline_tree(args.baseline) as (baseline, revision):
+        for _ in range(args.rounds):
+            job = {"runs": args.runs, "bodies": [DEFAULT, new_defaults], "warm_up_each": True}
+            old, old_new_grid = run_in(baseline, here, job)
+            cases["baseline"].append(old)
+            cases["baseline_new_grid"].append(old_new_grid)
+            cases["now"].append(run_in(TREE, here, job | {"bodies": [DEFAULT]})[0])
+    result: dict[str, Any] = {"benchmark": "plan_latency", "baseline": f"{args.baseline} ({revision})"}
+    result["cases"] = {name: summary(rows) for name, rows in cases.items()}
+    now, old, old_new_grid = (result["cases"][k] for k in ("now", "baseline", "baseline_new_grid"))
+    result["speedup"] = {"vs_baseline": old["p50_s"] / now["p50_s"], "code_alone": old_new_grid["p50_s"] / now["p50_s"]}
+    result["same_plans_as_baseline_on_the_same_request"] = same_plans(now, old_new_grid)
+    curve_bodies = [new_defaults | {"region": new_defaults["region"] | {"orientations": n}} for n in args.orientations]
+    curve = run_in(TREE, here, {"runs": max(1, args.runs // 2), "bodies": curve_bodies, "warm_up_each": False})
+    result["curve"] = [
+        {"orientations": n} | {k: v for k, v in row.items() if k != "plans"}
+        for n, row in zip(args.orientations, curve, strict=True)
+    ]
     print(json.dumps(result, indent=2))
 
 
