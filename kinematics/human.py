@@ -204,10 +204,11 @@ class HumanArm(SerialArm):
         self, base_T_palm: torch.Tensor, swivel_samples: int
     ) -> Iterator[tuple[torch.Tensor, IKSolution]]:
         """The closed form on palm poses [B, 4, 4] in chunks: each chunk's solvable targets (indices into the
-        batch) and their solutions. Only wrists within the elbow's reach are solved; chunks keep intermediates in
+        batch) and their solutions. Only wrists that pass `within_reach` are solved; chunks keep intermediates in
         cache (~1.3x faster)."""
         base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
-        reachable = within_reach(base_T_hand[:, :3, 3], self.geometry).nonzero().squeeze(-1)
+        wrist = base_T_hand[:, :3, :3], base_T_hand[:, :3, 3]
+        reachable = within_reach(*wrist, self.geometry).nonzero().squeeze(-1)
         for index in reachable.split(IK_CHUNK):
             chunk = base_T_hand[index]
             found, part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)

@@ -264,12 +264,30 @@ def solutions_per_target(geometry: SRSGeometry, swivel_samples: int) -> int:
     return swivel_samples * len(shoulder) * len(wrist)
 
 
-def within_reach(base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:
-    """Wrist positions [B, 3] whose distance the elbow can make (within its limits); the rest have no solution."""
+def within_reach(base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:
+    """Wrist frames (rotation [B, 3, 3], centre [B, 3]) that pass two necessary tests, cheap beside `solve`: the
+    elbow can make the shoulder-wrist distance (within its limits), and the hand can bend as far from some
+    forearm direction as the wrist's flexion and deviation limits allow. The rest have no solution.
+
+    The second test: with R47 = Rz(a) Rx(b) Ry(c), the cosine of the angle between the forearm and the hand
+    (the -z axes of frames 4 and 7) is cos(b) cos(c), at least cos(max |b|) cos(max |c|) within the limits. The
+    forearm runs from the elbow, on its swivel circle (centre h u, radius r), to the wrist: over every swivel
+    angle its direction's largest dot product with the hand's direction g is ((d - h) g.u + r |g x u|) / fore.
+    """
     elbow, reachable = elbow_angle(base_p_wrist.square().sum(-1), geometry)
     low, high = geometry.limits[3].tolist()
     tolerance = 10.0 * math.pi * torch.finfo(base_p_wrist.dtype).eps
-    return reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
+    ok = reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
+    bend = geometry.euler_limits(WRIST)[1:].abs().amax(-1)  # max |b|, max |c|
+    if (bend >= math.pi / 2).any() or _possible_branches(geometry.euler_limits(WRIST)) != [False]:
+        return ok  # the bound needs both angles within a quarter turn, on the first branch only
+    d = base_p_wrist.norm(dim=-1).clamp_min(torch.finfo(base_p_wrist.dtype).tiny)
+    h = (geometry.upper**2 + d.square() - geometry.fore**2) / (2.0 * d)
+    r = (geometry.upper**2 - h.square()).clamp_min(0.0).sqrt()
+    along = -(base_R_wrist[..., :, 2] * base_p_wrist).sum(-1) / d  # g.u
+    closest = ((d - h) * along + r * (1.0 - along.square()).clamp_min(0.0).sqrt()) / geometry.fore
+    slack = 1e3 * torch.finfo(base_p_wrist.dtype).eps
+    return ok & (closest >= math.cos(bend[0]) * math.cos(bend[1]) - slack)
 
 
 def solve(

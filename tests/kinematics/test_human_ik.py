@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from kinematics import HumanArm, PoseError
-from kinematics.se3 import make_transform, pose_error, rot_x, rot_y, rot_z
-from kinematics.srs_ik import other_branch, shoulder_euler, wrist_euler
+from kinematics.se3 import invert, make_transform, pose_error, rot_x, rot_y, rot_z
+from kinematics.srs_ik import other_branch, shoulder_euler, solve, within_reach, wrist_euler
 from tests.conftest import random_configurations
 
 POSITION_TOLERANCE, ROTATION_TOLERANCE = 1e-4, 1e-3
@@ -166,3 +166,29 @@ def test_the_solvable_targets_carry_every_solution_of_the_dense_result(right_arm
     assert not dense.valid[left_out].any() and left_out[300:].sum() > 100
     assert torch.equal(solvable.valid, dense.valid[index]) and dense.valid[index].any(-1).float().mean() > 0.9
     assert torch.equal(solvable.q, dense.q[index]) and torch.equal(solvable.swivel, dense.swivel[index])
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_the_reach_test_passes_every_wrist_frame_of_a_configuration_within_the_limits(side):
+    """`within_reach` only drops targets without a solution: the wrist frames of random configurations, and of
+    configurations with every joint but the elbow at a limit, all pass; a hand bent back along the forearm does
+    not. (A straight elbow is left out: the URDF's float32 lengths put its wrist ~1e-8 m past the reach.)"""
+    arm = HumanArm(side=side)
+    limits = arm.joint_limits
+    corners = torch.cartesian_prod(*limits)  # every joint at one of its limits: 128 configurations
+    corners[:, 3] = limits[3].mean()
+    q = torch.cat((random_configurations(limits, 20_000, seed=22), corners))
+    base_T_hand = arm.forward(q) @ invert(arm.hand_T_palm)
+    for dtype in (torch.float64, torch.float32):
+        frames = base_T_hand.to(dtype)
+        assert within_reach(frames[:, :3, :3], frames[:, :3, 3], arm.geometry).all()
+    # With the elbow flexed under 45 degrees, the hand pointing back at the shoulder (its -z axis along wrist ->
+    # shoulder) is far from every forearm direction.
+    wrist = base_T_hand[q[:, 3] < math.pi / 4, :3, 3]
+    z = wrist / wrist.norm(dim=-1, keepdim=True)
+    x = torch.linalg.cross(z, torch.tensor([0.3, 0.5, 0.8], dtype=torch.float64).expand_as(z))
+    x = x / x.norm(dim=-1, keepdim=True)
+    turned = torch.stack((x, torch.linalg.cross(z, x), z), -1)
+    assert not within_reach(turned, wrist, arm.geometry).any()
+    _, solution = solve(turned, wrist, arm.geometry, 16)  # the closed form itself agrees: no solution
+    assert not solution.valid.any()
