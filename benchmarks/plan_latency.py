@@ -1,7 +1,7 @@
 """Latency of the default plan (mug, one goal) beside the previous implementation, and how the scoring grows with
 the number of candidates. Prints JSON.
 
-    .venv/bin/python benchmarks/plan_latency.py [--runs 5] [--rounds 3] [--baseline main]
+    .venv/bin/python benchmarks/plan_latency.py [--runs 5] [--rounds 3] [--baseline main] [--threads N]
 
 The previous implementation is a `git worktree` of `--baseline` (main by default), made for the run and removed
 after it. Each measurement is a fresh process (this script with `--measure`, the tree to import on PYTHONPATH),
@@ -9,7 +9,7 @@ the two trees alternately, `--rounds` times: the baseline with its own defaults,
 defaults spelled out in the request, and this tree, so that the code's share and the grid's share of the change
 show apart, and the ranked plans of the same request can be compared. The curve varies the number of handover
 orientations (so of candidates) at this tree's defaults, up to about 10^6 candidates. Peak RSS is the process's
-own (it includes torch, ~300 MB).
+own (it includes torch, ~300 MB); the process CPU time of a plan moves less than its latency on a busy machine.
 """
 
 from __future__ import annotations
@@ -26,11 +26,14 @@ from baseline import TREE, baseline_tree, run_in
 DEFAULT: dict[str, Any] = {"object": "mug", "goals": ["shelf_right_upright"]}
 
 
-def measure(body: dict[str, Any], runs: int, warm_up: bool) -> dict[str, Any]:
-    """Time `runs` plans of `body` in this process (the tree on PYTHONPATH): latency, phases, peak RSS, plans."""
+def measure(body: dict[str, Any], runs: int, warm_up: bool, threads: int | None) -> dict[str, Any]:
+    """Time `runs` plans of `body` in this process (the tree on PYTHONPATH): latency, process CPU time, phases,
+    peak RSS, plans."""
     import torch
     from memory import peak_rss_kib, reset_peak_rss
 
+    if threads:
+        torch.set_num_threads(threads)
     from service.runtime.planning import run_plan
     from service.wire import PlanRequest
 
@@ -38,11 +41,12 @@ def measure(body: dict[str, Any], runs: int, warm_up: bool) -> dict[str, Any]:
     if warm_up:
         run_plan(request)  # first-call set-up and caches
     before = reset_peak_rss()
-    seconds, scoring, response = [], [], None
+    seconds, cpu, scoring, response = [], [], [], None
     for _ in range(runs):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         response = run_plan(request)
         seconds.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
         scoring.append(response.timings_s["score"])
     assert response is not None and response.plans, response
     return {
@@ -53,6 +57,7 @@ def measure(body: dict[str, Any], runs: int, warm_up: bool) -> dict[str, Any]:
         "runs": runs,
         "p50_s": statistics.median(seconds),
         "min_s": min(seconds),
+        "cpu_p50_s": statistics.median(cpu),
         "score_p50_s": statistics.median(scoring),
         "score_us_per_candidate": 1e6 * statistics.median(scoring) / response.candidates,
         "checked_for_reach": response.checked_for_reach,
@@ -96,7 +101,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Medians over rounds of the per-process medians; the rest from the last round."""
     last = dict(rows[-1])
     last["p50_s_per_round"] = [round(row["p50_s"], 4) for row in rows]
-    for key in ("p50_s", "score_p50_s", "score_us_per_candidate", "peak_rss_mb", "peak_rss_increase_mb"):
+    for key in ("p50_s", "cpu_p50_s", "score_p50_s", "score_us_per_candidate", "peak_rss_mb", "peak_rss_increase_mb"):
         last[key] = statistics.median(row[key] for row in rows)
     return last
 
@@ -107,12 +112,14 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="alternations of the trees")
     parser.add_argument("--baseline", default="main", help="git revision of the previous implementation")
     parser.add_argument("--orientations", type=int, nargs="+", default=[8, 32, 128, 512, 608])
+    parser.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     parser.add_argument("--measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
         job = json.loads(args.measure)
         bodies = enumerate(job["bodies"])
-        print(json.dumps([measure(body, job["runs"], job["warm_up_each"] or i == 0) for i, body in bodies]))
+        warm = job["warm_up_each"]
+        print(json.dumps([measure(body, job["runs"], warm or i == 0, job["threads"]) for i, body in bodies]))
         return
 
     new_defaults = current_defaults()
@@ -120,7 +127,7 @@ def main() -> None:
     cases: dict[str, list[dict[str, Any]]] = {"baseline": [], "baseline_new_grid": [], "now": []}
     with baseline_tree(args.baseline) as (baseline, revision):
         for _ in range(args.rounds):
-            job = {"runs": args.runs, "bodies": [DEFAULT, new_defaults], "warm_up_each": True}
+            job = {"runs": args.runs, "bodies": [DEFAULT, new_defaults], "warm_up_each": True, "threads": args.threads}
             old, old_new_grid = run_in(baseline, here, job)
             cases["baseline"].append(old)
             cases["baseline_new_grid"].append(old_new_grid)
@@ -131,7 +138,8 @@ def main() -> None:
     result["speedup"] = {"vs_baseline": old["p50_s"] / now["p50_s"], "code_alone": old_new_grid["p50_s"] / now["p50_s"]}
     result["same_plans_as_baseline_on_the_same_request"] = same_plans(now, old_new_grid)
     curve_bodies = [new_defaults | {"region": new_defaults["region"] | {"orientations": n}} for n in args.orientations]
-    curve = run_in(TREE, here, {"runs": max(1, args.runs // 2), "bodies": curve_bodies, "warm_up_each": False})
+    job = {"runs": max(1, args.runs // 2), "bodies": curve_bodies, "warm_up_each": False, "threads": args.threads}
+    curve = run_in(TREE, here, job)
     result["curve"] = [
         {"orientations": n} | {k: v for k, v in row.items() if k != "plans"}
         for n, row in zip(args.orientations, curve, strict=True)
