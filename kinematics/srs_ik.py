@@ -264,19 +264,41 @@ def solutions_per_target(geometry: SRSGeometry, swivel_samples: int) -> int:
     return swivel_samples * len(shoulder) * len(wrist)
 
 
-def within_reach(base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:
-    """Wrist positions [B, 3] whose distance the elbow can make (within its limits); the rest have no solution."""
+def within_reach(base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:
+    """Wrist frames (rotation [B, 3, 3], centre [B, 3]) that pass two necessary tests, cheap beside `solve`: the
+    elbow can make the shoulder-wrist distance (within its limits), and the hand can bend as far from some
+    forearm direction as the wrist's flexion and deviation limits allow. The rest have no solution.
+
+    The second test: with R47 = Rz(a) Rx(b) Ry(c), the cosine of the angle between the forearm and the hand
+    (the -z axes of frames 4 and 7) is cos(b) cos(c), at least cos(max |b|) cos(max |c|) within the limits. The
+    forearm runs from the elbow, on its swivel circle (centre h u, radius r), to the wrist: over every swivel
+    angle its direction's largest dot product with the hand's direction g is ((d - h) g.u + r |g x u|) / fore.
+    """
     elbow, reachable = elbow_angle(base_p_wrist.square().sum(-1), geometry)
     low, high = geometry.limits[3].tolist()
     tolerance = 10.0 * math.pi * torch.finfo(base_p_wrist.dtype).eps
-    return reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
+    ok = reachable & (elbow >= low - tolerance) & (elbow <= high + tolerance)
+    bend = geometry.euler_limits(WRIST)[1:].abs().amax(-1)  # max |b|, max |c|
+    if (bend >= math.pi / 2).any() or _possible_branches(geometry.euler_limits(WRIST)) != [False]:
+        return ok  # the bound needs both angles within a quarter turn, on the first branch only
+    d = base_p_wrist.norm(dim=-1).clamp_min(torch.finfo(base_p_wrist.dtype).tiny)
+    h = (geometry.upper**2 + d.square() - geometry.fore**2) / (2.0 * d)
+    r = (geometry.upper**2 - h.square()).clamp_min(0.0).sqrt()
+    along = -(base_R_wrist[..., :, 2] * base_p_wrist).sum(-1) / d  # g.u
+    closest = ((d - h) * along + r * (1.0 - along.square()).clamp_min(0.0).sqrt()) / geometry.fore
+    slack = 1e3 * torch.finfo(base_p_wrist.dtype).eps
+    return ok & (closest >= math.cos(bend[0]) * math.cos(bend[1]) - slack)
 
 
 def solve(
     base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
-) -> IKSolution:
-    """All solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame: q [B, N, 7],
-    valid [B, N], and each solution's swivel angle and the spacing of the swivel samples on its branch."""
+) -> tuple[torch.Tensor, IKSolution]:
+    """Solutions for wrist frames (rotation [B, 3, 3], centre [B, 3]) in the shoulder frame, of the targets that
+    have a feasible swivel arc only (every other target has no solution): their indices [M] into the batch, and
+    q [M, N, 7], valid [M, N], each solution's swivel angle and the spacing of the swivel samples on its branch.
+
+    Sampling the arcs and computing the joint values cost more than finding the arcs, and most of a plan's
+    targets have none (the joint limits), so those targets are dropped before."""
     dtype = base_R_wrist.dtype
     B, S = base_R_wrist.shape[0], swivel_samples
     shoulder_limits = geometry.euler_limits(SHOULDER).to(dtype)
@@ -322,6 +344,12 @@ def solve(
     feasible = torch.stack([shoulder_ok[i] & wrist_ok[j] for i, j in combos], 1)  # [B, C, M]
     feasible &= elbow_ok[:, None, None] & (lengths > 0).unsqueeze(1)
 
+    # Only targets with a feasible arc go on (all of them, without a copy, when every one has one).
+    index = feasible.flatten(1).any(-1).nonzero().squeeze(-1)
+    if index.shape[0] < B:
+        feasible, starts, lengths, elbow = feasible[index], starts[index], lengths[index], elbow[index]
+        shoulder_coefficients, wrist_coefficients = shoulder_coefficients[index], wrist_coefficients[index]
+
     # Spread S samples over the feasible length; each interval's first arc gets an extra share `bonus` equal
     # to the sample spacing, so that with fewer intervals than samples every interval receives a sample.
     arc = lengths.unsqueeze(1) * feasible
@@ -357,12 +385,12 @@ def solve(
     elbow_q = elbow.clamp(elbow_low, elbow_high)[:, None, None].expand_as(psi)
     q = torch.stack((*shoulder_q, elbow_q, *wrist_q), -1)
     valid = shoulder_in & wrist_in & feasible.gather(-1, segment) & (total > 0)
-    N = psi.shape[1] * S
-    return IKSolution(
-        q=q.reshape(B, N, 7),
-        valid=valid.reshape(B, N),
-        swivel=psi.reshape(B, N),
-        swivel_step=spacing.expand_as(psi).reshape(B, N),
+    M, N = psi.shape[0], psi.shape[1] * S
+    return index, IKSolution(
+        q=q.reshape(M, N, 7),
+        valid=valid.reshape(M, N),
+        swivel=psi.reshape(M, N),
+        swivel_step=spacing.expand_as(psi).reshape(M, N),
     )
 
 
