@@ -28,6 +28,7 @@ from service.wire import (
     PlanRequest,
     PlanResponse,
 )
+from service.wire.fit import FitRequest, FitResponse
 
 DEFAULT_URL = "http://127.0.0.1:8000"
 RETRIED = (httpx.NetworkError, httpx.ConnectTimeout, httpx.RemoteProtocolError)
@@ -80,6 +81,10 @@ def plan_call(request: PlanRequest) -> Call[PlanResponse]:
 
 def evaluate_call(request: EvaluateRequest) -> Call[EvaluateResponse]:
     return Call("POST", "/v1/evaluate", model(EvaluateResponse), content=request.model_dump_json().encode())
+
+
+def fit_call(request: FitRequest) -> Call[FitResponse]:
+    return Call("POST", "/v1/fit", model(FitResponse), content=request.model_dump_json().encode())
 
 
 def objects_call() -> Call[list[ObjectSummary]]:
@@ -164,6 +169,10 @@ class HandoverClient:
         """POST /v1/evaluate: one candidate in full detail."""
         return self.send(evaluate_call(request))
 
+    def fit(self, request: FitRequest) -> FitResponse:
+        """POST /v1/fit: a person's choice model fitted to observed handovers."""
+        return self.send(fit_call(request))
+
     def objects(self) -> list[ObjectSummary]:
         """GET /v1/objects: the built-in objects."""
         return self.send(objects_call())
@@ -234,6 +243,9 @@ class AsyncHandoverClient:
 
     async def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
         return await self.send(evaluate_call(request))
+
+    async def fit(self, request: FitRequest) -> FitResponse:
+        return await self.send(fit_call(request))
 
     async def objects(self) -> list[ObjectSummary]:
         return await self.send(objects_call())

@@ -26,10 +26,12 @@ from pydantic import BaseModel, ValidationError
 from clients.errors import ClientError, ServiceError
 from clients.retry import RETRIED_STATUSES, Retry
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.wire.fit import FitRequest, FitResponse
 from service.wire.zenoh import (
     ALIVE,
     DEFAULT_ENDPOINT,
     EVALUATE_KEY,
+    FIT_KEY,
     PLAN_KEY,
     PLANS,
     PR2_URDF_KEY,
@@ -110,6 +112,10 @@ class ZenohClient:
     def evaluate(self, request: EvaluateRequest) -> EvaluateResponse:
         """One candidate in full detail, from the next planner in turn (see `spread`)."""
         return self.spread("evaluate", EVALUATE_KEY, request.model_dump_json().encode(), EvaluateResponse)
+
+    def fit(self, request: FitRequest) -> FitResponse:
+        """A person's choice model fitted to observed handovers, from the next planner in turn (see `spread`)."""
+        return self.spread("fit", FIT_KEY, request.model_dump_json().encode(), FitResponse)
 
     def spread(self, operation: str, shared_key: str, payload: bytes, model: type[M]) -> M:
         """Query the planners seen alive in turn (round robin over their own keys, `planner_key`), so that several

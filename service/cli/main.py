@@ -171,6 +171,44 @@ def plan(
 
 
 @app.command()
+def fit(
+    file: Annotated[
+        Path, typer.Argument(metavar="FILE", help="A fit request, JSON or YAML (docs/personalization.md).")
+    ],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the FitResponse as JSON.")] = False,
+) -> None:
+    """Fit a person's rationality, cost weights and rest configuration to the handovers they took, in-process."""
+    from service.runtime.threads import configure
+
+    configure()  # before the planner loads torch
+    import yaml
+    from pydantic import ValidationError
+
+    from service.runtime.errors import RequestError
+    from service.runtime.fitting import run_fit
+    from service.wire.fit import FitRequest
+
+    try:
+        request = FitRequest.model_validate(yaml.safe_load(file.read_text()))
+        response = run_fit(request)
+    except (OSError, yaml.YAMLError) as error:
+        raise typer.BadParameter(str(error), param_hint="'FILE'") from error
+    except ValidationError as error:
+        problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in error.errors())
+        raise typer.BadParameter(problems, param_hint="'FILE'") from error
+    except RequestError as error:
+        raise typer.BadParameter(
+            f"{'.'.join(map(str, error.location))}: {error.message}", param_hint="'FILE'"
+        ) from error
+    if as_json:
+        typer.echo(response.model_dump_json(indent=2))
+    else:
+        from service.cli.tables import fit_table
+
+        typer.echo(fit_table(response))
+
+
+@app.command()
 def objects(as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False) -> None:
     """List the built-in objects and their goals."""
     from service.cli.tables import objects_table

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from service.wire import ObjectSummary, PlanResponse
+from service.wire.fit import FitResponse
 
 
 def table(headers: Sequence[str], rows: Sequence[Sequence[str]], right: Sequence[bool]) -> str:
@@ -52,3 +53,17 @@ def plan_table(response: PlanResponse, goals: Sequence[str]) -> str:
 def objects_table(summaries: Sequence[ObjectSummary]) -> str:
     rows = [[s.name, str(len(s.goals)), s.description] for s in summaries]
     return table(["object", "goals", "description"], rows, [False, True, False])
+
+
+def fit_table(response: FitResponse) -> str:
+    """A summary line of the fit, one row per parameter (value and standard error), then the warnings."""
+    summary = (
+        f"{response.observations} observation(s), log-likelihood {response.log_likelihood:.3f}, "
+        f"{'converged' if response.converged else 'not converged'}, {response.timings_s['total']:.2f} s"
+    )
+    model, errors = response.model, response.standard_errors
+    rows = [["lambda", f"{model.rationality:.3f}", f"{errors.rationality:.3f}"]]
+    for name, values, spreads in (("w", model.weights, errors.weights), ("q*", model.rest, errors.rest)):
+        rows += [[f"{name}[{i}]", f"{v:.3f}", f"{e:.3f}"] for i, (v, e) in enumerate(zip(values, spreads, strict=True))]
+    warnings = [f"warning: {w}" for w in response.warnings]
+    return "\n".join([summary, "", table(["parameter", "value", "s.e."], rows, [False, True, True]), *warnings])

@@ -13,7 +13,8 @@ import torch
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
 from service.core.metrics import DTYPE, CandidateMetrics, candidate_metrics, reduce_solutions
-from service.core.problem import GoalSolutions, Problem, Thresholds, solve_person
+from service.core.problem import GoalSolutions, Problem, Solutions, Thresholds, solve_person
+from service.core.transfer import handover_transfer, with_transfer
 
 HISTOGRAM_BINS = 20
 
@@ -105,6 +106,10 @@ def describe(
     stats = reduce_solutions(cost[None], valid[None], lam)
     ones = torch.ones(len(human), 1, dtype=torch.bool)
     metrics = candidate_metrics(stats, ones, goals.costs if goals is not None else None)
+    if goals is not None and problem.transfer_weight > 0:  # the transfer option's hook (service.core.transfer)
+        free_hand = Solutions(hand.q, valid[None], hand.cost)
+        transfer = handover_transfer(problem, free_hand, goals, stats.shift)
+        metrics = with_transfer(metrics, stats, transfer, ones, problem.transfer_weight)
     total_Z = stats.Z.sum()
     if total_Z == 0:
         raise PlanningError("the candidate leaves the person no configuration at the handover")

@@ -31,6 +31,7 @@ from service.core.problem import (
     solve_person,
 )
 from service.core.scene import HandoverRegion
+from service.core.transfer import handover_transfer, with_transfer
 
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
 
@@ -64,15 +65,21 @@ def score_candidates(
     chunk = per_chunk(K * problem.solutions_per_target)
     count, Z, E, S = (torch.zeros(P, K, dtype=DTYPE) for _ in range(4))
     hand = GraspStats(count, Z, E, S, shift=torch.zeros(P, dtype=DTYPE))
+    transfer = torch.zeros(P, K, dtype=DTYPE) if goals is not None and problem.transfer_weight > 0 else None
     for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
         rows = slice(start, start + chunk)
         solutions = solve_person(problem, poses[rows], grasps.human.object_T_grasp)
         part = reduce_solutions(solutions.cost, solutions.valid, problem.rationality)
+        if transfer is not None and goals is not None:  # the transfer option's hook (service.core.transfer)
+            transfer[rows] = handover_transfer(problem, solutions, goals, part.shift)
         del solutions
         fill(hand, part, rows)
         del part
-    return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
+    metrics = candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
+    if transfer is not None:
+        metrics = with_transfer(metrics, hand, transfer, grasps.free, problem.transfer_weight)
+    return metrics
 
 
 def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -24,6 +24,7 @@ from service.core.grasps import GraspSet
 from service.core.metrics import DTYPE, GoalCosts, goal_costs
 from service.core.objects import HandoverObject
 from service.core.scene import Person, RobotPlacement
+from service.core.transfer import regrasp_at_best
 
 # Human IK solutions per batch (16,384 targets at the default 16 swivel samples, 32 solutions per target): the
 # working memory of a batch is ~110 bytes per solution (IK, cost and reduction in float64; measured), ~60 MB.
@@ -75,12 +76,15 @@ class Problem:
     swivel_samples: int
     clearance: float
     thresholds: Thresholds
+    transfer_weight: float = 0.0  # > 0: the motion to the goal is costed (service.core.transfer)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rationality) and self.rationality >= 0):
             raise PlanningError(f"rationality: expected a finite lambda >= 0, got {self.rationality}")
         if not (math.isfinite(self.regrasp_penalty) and self.regrasp_penalty >= 0):
             raise PlanningError(f"regrasp_penalty: expected a finite cost >= 0, got {self.regrasp_penalty}")
+        if not (math.isfinite(self.transfer_weight) and self.transfer_weight >= 0):
+            raise PlanningError(f"transfer_weight: expected a finite weight >= 0, got {self.transfer_weight}")
         if self.goals.ndim != 3 or self.goals.shape[1:] != (4, 4) or len(self.goal_names) != self.goals.shape[0]:
             raise PlanningError("goals: expected [G, 4, 4] world_T_object poses with one name each")
 
@@ -146,4 +150,6 @@ def solve_goals(problem: Problem, human: GraspSet, deadline: float | None = None
             goal_costs(solutions.cost[rows], solutions.valid[rows], problem.rationality, problem.regrasp_penalty),
             rows,
         )
+    if problem.transfer_weight > 0:  # the transfer option's hook: a regrasp costed as a real action
+        costs = regrasp_at_best(costs, problem.regrasp_penalty)
     return GoalSolutions(solutions, costs)

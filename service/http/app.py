@@ -43,6 +43,7 @@ from service.wire import (
     RobotSpec,
     Side,
 )
+from service.wire.fit import FitRequest, FitResponse
 
 VERSION = version("handover-planner")
 XML: dict[int | str, dict[str, Any]] = {200: {"content": {"application/xml": {}}, "description": "The URDF."}}
@@ -51,6 +52,7 @@ PROMETHEUS: dict[int | str, dict[str, Any]] = {
 }
 TAGS = [
     {"name": "planning", "description": "Plan a handover, or evaluate one candidate in full."},
+    {"name": "people", "description": "Fit a person's choice model to the handovers they took."},
     {"name": "objects", "description": "The built-in objects, their grasp regions and goals."},
     {"name": "models", "description": "The URDFs of the person's arm and of the PR2's arm the planner uses."},
     {"name": "operations", "description": "Liveness, load and metrics."},
@@ -161,7 +163,7 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
     app.state.settings = settings
     app.state.metrics = http_metrics
     install_error_handlers(app)
-    with_request_schemas(app, [PlanRequest, EvaluateRequest])
+    with_request_schemas(app, [PlanRequest, EvaluateRequest, FitRequest])
 
     require_tokens(app, settings.http.tokens())  # inside Observed, which counts its 401s
     app.add_middleware(Observed)
@@ -192,6 +194,21 @@ def create_app(settings: Settings | None = None, companions: Sequence[Companion]
         arrival = time.perf_counter()
         body = await json_body(request, EvaluateRequest, settings.limits)
         text = await planning.evaluate_json(body, arrival, disconnected=request.is_disconnected)
+        return Response(text, media_type="application/json")
+
+    @app.post(
+        "/v1/fit",
+        response_model=FitResponse,
+        responses=errors(413, 422, 503, 504),
+        openapi_extra=json_request(FitRequest),
+        tags=["people"],
+    )
+    async def fit(request: Request) -> Response:
+        """Fit a person's rationality, cost weights and rest configuration to the handovers they took (send the
+        model back in plan requests: `rationality`, `cost.weights`, `cost.rest`)."""
+        arrival = time.perf_counter()
+        body = await json_body(request, FitRequest, settings.limits)
+        text = await planning.fit_json(body, arrival, disconnected=request.is_disconnected)
         return Response(text, media_type="application/json")
 
     @app.get("/v1/objects", tags=["objects"])

@@ -10,12 +10,14 @@ from service.wire import ErrorDetail
 
 
 class RequestError(HandoverError, ValueError):
-    """A request that names something that does not exist; `location` is the JSON path of the offending field."""
+    """A request that names something that does not exist (or, `kind`, is otherwise impossible); `location` is the
+    JSON path of the offending field."""
 
-    def __init__(self, location: Sequence[str | int], message: str):
+    def __init__(self, location: Sequence[str | int], message: str, kind: str = "unknown_name"):
         super().__init__(message)
         self.location = tuple(location)
         self.message = message
+        self.kind = kind
 
 
 class InvalidRequestError(HandoverError, ValueError):

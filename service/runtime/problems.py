@@ -95,6 +95,7 @@ def build_problem(spec: ProblemSpec) -> Problem:
         cost=cost_function(spec, who),
         rationality=spec.rationality,
         regrasp_penalty=spec.regrasp_penalty,
+        transfer_weight=spec.transfer_weight,
         human_resolution=(spec.human_resolution.metres, spec.human_resolution.radians),
         robot_resolution=(spec.robot_resolution.metres, spec.robot_resolution.radians),
         swivel_samples=spec.swivel_samples,

@@ -106,7 +106,7 @@ def error_reply(error: Exception, settings: Settings) -> ErrorReply | None:
     if isinstance(error, InvalidRequestError):
         return ErrorReply(422, "validation", error.details)
     if isinstance(error, RequestError):
-        return one(422, "unknown_name", error.message, ("body", *error.location))
+        return one(422, error.kind, error.message, ("body", *error.location))
     if isinstance(error, PlanningError):
         return one(422, "planning_error", str(error), ("body",))
     if isinstance(error, LimitError):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 
+from service.core.costs import WeightedDistance
 from service.core.detail import Configurations, Detail
 from service.core.planner import Evaluation, Search, Selection
 from service.core.problem import Problem
@@ -18,6 +19,7 @@ from service.wire import (
     PlanResponse,
     Scores,
 )
+from service.wire.fit import PersonModel
 
 
 def configurations(detail: Detail, rows: Configurations) -> list[Configuration]:
@@ -124,6 +126,14 @@ def plan(
     )
 
 
+def person_model(problem: Problem) -> PersonModel | None:
+    """The choice model a problem plans for (lambda and, for the weighted distance, its w and q*)."""
+    cost = problem.cost
+    if not isinstance(cost, WeightedDistance):
+        return None
+    return PersonModel(rationality=problem.rationality, weights=cost.weights.tolist(), rest=cost.rest.tolist())
+
+
 def plan_response(problem: Problem, scored: Search, selection: Selection) -> PlanResponse:
     grasps = scored.grasps
     plans = [
@@ -133,6 +143,7 @@ def plan_response(problem: Problem, scored: Search, selection: Selection) -> Pla
     return PlanResponse(
         object=problem.obj.name,
         metric=selection.metric,
+        person_model=person_model(problem),
         plans=plans,
         human_grasps=len(grasps.human),
         robot_grasps=len(grasps.robot),

@@ -13,11 +13,13 @@ from __future__ import annotations
 from typing import Any
 
 from service.runtime.admission import ONE_POSE, admit
+from service.runtime.fitting import admit_fit, run_fit
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.pool import ComputePool, Disconnected
 from service.runtime.settings import Settings
 from service.runtime.telemetry import Telemetry
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
+from service.wire.fit import FitRequest, FitResponse
 
 # A tiny plan each worker computes once before it takes jobs: the first plan of a process pays ~1 s of set-up.
 WARM_UP = PlanRequest.model_validate(
@@ -46,6 +48,11 @@ def plan_job(deadline: float, run: Any, request: PlanRequest, as_json: bool) -> 
 
 def evaluate_job(deadline: float, run: Any, request: EvaluateRequest, as_json: bool) -> EvaluateResponse | str:
     response: EvaluateResponse = run(request, deadline=deadline)
+    return response.model_dump_json() if as_json else response
+
+
+def fit_job(deadline: float, run: Any, request: FitRequest, as_json: bool) -> FitResponse | str:
+    response: FitResponse = run(request, deadline=deadline)
     return response.model_dump_json() if as_json else response
 
 
@@ -134,3 +141,22 @@ class PlanningService:
         return await self.pool.run(
             evaluate_job, run_evaluate, request, as_json, deadline=deadline, disconnected=disconnected
         )
+
+    async def fit(self, request: FitRequest, arrival: float, disconnected: Disconnected | None = None) -> FitResponse:
+        """As `plan`, a person's model fitted to observed handovers (`service.runtime.fitting`)."""
+        response = await self._fit(request, arrival, disconnected, as_json=False)
+        assert isinstance(response, FitResponse)
+        return response
+
+    async def fit_json(self, request: FitRequest, arrival: float, disconnected: Disconnected | None = None) -> str:
+        """As `fit`, the response's JSON text."""
+        response = await self._fit(request, arrival, disconnected, as_json=True)
+        assert isinstance(response, str)
+        return response
+
+    async def _fit(
+        self, request: FitRequest, arrival: float, disconnected: Disconnected | None, as_json: bool
+    ) -> FitResponse | str:
+        deadline = self.deadline(arrival)
+        admit_fit(request, self.settings.limits)
+        return await self.pool.run(fit_job, run_fit, request, as_json, deadline=deadline, disconnected=disconnected)

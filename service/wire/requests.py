@@ -118,6 +118,13 @@ class ProblemSpec(Strict):
     regrasp_penalty: Annotated[  # 3 weighted radians, in the paper's cost units (service.core.costs)
         CostValue, Field(description="The cost of regrasping at the goal when no goal configuration is free.")
     ] = 20.6
+    transfer_weight: Annotated[
+        CostValue,
+        Field(
+            description="Weight of the cost of the arm's motion from the handover to the goal in the expected cost "
+            "(0: off; above 0 a regrasp costs the best grasp's goal cost plus the penalty; docs/personalization.md)."
+        ),
+    ] = 0.0
     cost: Annotated[CostSpec, Field(description="The person's ergonomic cost of an arm configuration.")] = (
         WeightedDistanceCost()
     )

@@ -6,6 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from service.wire.fit import PersonModel
 from service.wire.geometry import PlannedPose, Strict
 from service.wire.requests import CostThresholds
 
@@ -88,6 +89,10 @@ class PlanResponse(Strict):
 
     object: Annotated[str, Field(description="The object's name.")]
     metric: Annotated[str, Field(description="The metric the plans are ranked by.")]
+    person_model: Annotated[
+        PersonModel | None,
+        Field(description="The person's choice model planned for; null for a cost other than the weighted distance."),
+    ] = None
     plans: Annotated[list[Plan], Field(description="The best plans the PR2 reaches, best first.")]
     human_grasps: Annotated[int, Field(description="Human grasps in the discretised set.")]
     robot_grasps: Annotated[int, Field(description="Robot grasps in the discretised set.")]

@@ -19,6 +19,7 @@ import zenoh
 PREFIX = "handover/v1"
 PLAN_KEY = f"{PREFIX}/plan"
 EVALUATE_KEY = f"{PREFIX}/evaluate"
+FIT_KEY = f"{PREFIX}/fit"  # a person's choice model fitted to observed handovers (service.wire.fit)
 REQUESTS = f"{PREFIX}/requests"
 PLANS = f"{PREFIX}/plans"
 ALIVE = f"{PREFIX}/alive"

@@ -1,6 +1,6 @@
-"""The zenoh adapter: queryables for plans, evaluations and the PR2's URDF, a subscriber for published plan
-requests, and a liveliness token, over the runtime's planning service (the same admission, time budget and compute
-pool as HTTP).
+"""The zenoh adapter: queryables for plans, evaluations, fits of a person's model and the PR2's URDF, a
+subscriber for published plan requests, and a liveliness token, over the runtime's planning service (the same
+admission, time budget and compute pool as HTTP).
 
 One session per process, opened in the app's lifespan (so after any fork of a process manager). zenoh runs
 callbacks on its own threads: they only hand the query or sample to the event loop, where it is parsed, admitted
@@ -29,8 +29,10 @@ from service.runtime.models import pr2_urdf
 from service.runtime.replies import INTERNAL, error_reply, one, validation_details
 from service.runtime.service import PlanningService
 from service.wire import EvaluateRequest, PlanRequest, RobotSpec
+from service.wire.fit import FitRequest
 from service.wire.zenoh import (
     EVALUATE_KEY,
+    FIT_KEY,
     PLAN_KEY,
     PLANS,
     PR2_URDF_KEY,
@@ -65,7 +67,7 @@ class ZenohBridge:
         self.planning = planning
         self.answers = Counter(
             "handover_zenoh_answers",
-            "Answers given over zenoh, by key (plan, evaluate, requests, pr2.urdf) and status.",
+            "Answers given over zenoh, by key (plan, evaluate, fit, requests, pr2.urdf) and status.",
             ["key", "status"],
             registry=planning.telemetry.registry,
         )
@@ -83,11 +85,14 @@ class ZenohBridge:
         self.instance = str(self.session.zid())
         declare = self.session.declare_queryable
         own_plan, own_evaluate = planner_key(self.instance, "plan"), planner_key(self.instance, "evaluate")
+        own_fit = planner_key(self.instance, "fit")
         self.entities = [
             declare(PLAN_KEY, partial(self._on_query, PLAN_KEY, self.plan), complete=True),
             declare(EVALUATE_KEY, partial(self._on_query, EVALUATE_KEY, self.evaluate), complete=True),
             declare(own_plan, partial(self._on_query, own_plan, self.plan), complete=True),
             declare(own_evaluate, partial(self._on_query, own_evaluate, self.evaluate), complete=True),
+            declare(FIT_KEY, partial(self._on_query, FIT_KEY, self.fit), complete=True),
+            declare(own_fit, partial(self._on_query, own_fit, self.fit), complete=True),
             declare(PR2_URDF_KEY, self._on_urdf_query, complete=True),
             self.session.declare_subscriber(REQUESTS_SUBSCRIPTION, self._on_request),
             self.session.liveliness().declare_token(alive_key(self.instance)),
@@ -206,6 +211,9 @@ class ZenohBridge:
 
     async def evaluate(self, payload: bytes | None, arrival: float) -> str:
         return await self.planning.evaluate_json(await self._decode(EvaluateRequest, payload), arrival)
+
+    async def fit(self, payload: bytes | None, arrival: float) -> str:
+        return await self.planning.fit_json(await self._decode(FitRequest, payload), arrival)
 
     async def pr2_urdf(self, torso: str | None, payload: bytes | None, arrival: float) -> str:
         """The URDF of the planner's PR2 arm (`kinematics.PR2Arm`) at the query's `torso` (the wire's default if
