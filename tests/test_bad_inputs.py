@@ -12,11 +12,17 @@ import httpx
 import pytest
 
 from service.runtime.catalog import builtin_object
+from service.wire.fit import FitRequest
 from tests.zenoh_live import TINY_PLAN, Planner, robot
 
 MUG = builtin_object("mug").model_dump(mode="json")
 POSE = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
 EVALUATE = {"object": "mug", "world_T_object": POSE, "object_T_tool": POSE}
+OFFER = FitRequest.model_json_schema()["examples"][0]["observations"][0]  # the mug's side_thumb_up is free there
+
+
+def fit_of(*observations: dict[str, Any], **fields: Any) -> bytes:
+    return text({"observations": list(observations), "human_resolution": {"metres": 0.05, "radians": 1.0}, **fields})
 
 
 def with_bounds(row: int, bound: list[float]) -> dict[str, Any]:
@@ -98,6 +104,48 @@ CATALOGUE: dict[str, tuple[str, bytes, int, list[Any], str]] = {
         ["body", "regrasp_penalty"],
         "less than or equal to 1000",
     ),
+    "a fit whose offered candidate leaves the observed grasp infeasible": (
+        "fit",
+        fit_of(OFFER, {**OFFER, "grasp": "handle"}),
+        422,
+        ["body", "observations", 1, "grasp"],
+        "leaves the person no configuration with grasp 'handle'",
+    ),
+    "a fit naming a grasp the object lacks": (
+        "fit",
+        fit_of({**OFFER, "grasp": "lid"}),
+        422,
+        ["body", "observations", 0, "grasp"],
+        "has no human grasp 'lid'",
+    ),
+    "a fit of an unknown object": (
+        "fit",
+        fit_of(OFFER, {**OFFER, "object": "spoon"}),
+        422,
+        ["body", "observations", 1, "object"],
+        "unknown object 'spoon'",
+    ),
+    "a fit with joint angles beyond the arm's limits": (
+        "fit",
+        fit_of({**OFFER, "q": [3.0] * 7}),
+        422,
+        ["body", "observations", 0, "q"],
+        "outside the arm model's joint limits",
+    ),
+    "a fit of 201 observations": (
+        "fit",
+        fit_of(*[OFFER] * 201),
+        422,
+        ["body", "observations"],
+        "at most 200",
+    ),
+    "a fit with a prior spread of 0": (
+        "fit",
+        fit_of(OFFER, prior={"rest_sd": 0}),
+        422,
+        ["body", "prior", "rest_sd"],
+        "greater than 0",
+    ),
     "JSON nested 100,000 deep": (
         "plan",
         b'{"object": ' + b"[" * 100_000 + b"]" * 100_000 + b"}",
@@ -154,3 +202,4 @@ def test_each_bad_input_gets_a_4xx_naming_the_field_the_same_over_http_and_zenoh
             assert published_by_body[body] == http, name
     assert len(answers[-1]["ok"]["plans"]) == 1 and len(published[-1]["ok"]["plans"]) == 1
     assert len(over_http(planner, "plan", text(TINY_PLAN))["ok"]["plans"]) == 1
+    assert over_http(planner, "fit", fit_of(OFFER))["ok"]["observations"] == 1

@@ -25,7 +25,8 @@ from clients.messages import Duration, Header, JointState
 from clients.ros import encode
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
-from service.wire.zenoh import EVALUATE_KEY, PLAN_KEY, PLANS, PR2_URDF_KEY, request_key, session_config, status_of
+from service.wire.fit import FitResponse
+from service.wire.zenoh import EVALUATE_KEY, FIT_KEY, PLAN_KEY, PLANS, PR2_URDF_KEY, request_key, session_config, status_of
 from tests.zenoh_live import endpoint, free_port
 
 QUICK_RETRY = Retry(retries=100, backoff_s=0.05, max_backoff_s=0.5)
@@ -72,9 +73,13 @@ def round_trip(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
 
 
 def raw_queries(endpoints: list[str], payloads: list[list[str]]) -> list[dict[str, Any]]:
-    """Each payload ([operation, its bytes in hex], sent as they are) to `handover/v1/plan` or
-    `handover/v1/evaluate`, in turn."""
-    keys = {"plan": (PLAN_KEY, PlanResponse), "evaluate": (EVALUATE_KEY, EvaluateResponse)}
+    """Each payload ([operation, its bytes in hex], sent as they are) to `handover/v1/plan`,
+    `handover/v1/evaluate` or `handover/v1/fit`, in turn."""
+    keys = {
+        "plan": (PLAN_KEY, PlanResponse),
+        "evaluate": (EVALUATE_KEY, EvaluateResponse),
+        "fit": (FIT_KEY, FitResponse),
+    }
     with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
         return [outcome(lambda key=keys[op], p=p: client.query(key[0], bytes.fromhex(p), key[1])) for op, p in payloads]
 
@@ -82,7 +87,11 @@ def raw_queries(endpoints: list[str], payloads: list[list[str]]) -> list[dict[st
 def relay(endpoints: list[str]) -> dict[str, int]:
     """Each line of stdin ([operation, payload bytes in hex]) as a query, its answer (as `raw_queries` gives it)
     as a line of stdout, until stdin closes: how many it relayed."""
-    keys = {"plan": (PLAN_KEY, PlanResponse), "evaluate": (EVALUATE_KEY, EvaluateResponse)}
+    keys = {
+        "plan": (PLAN_KEY, PlanResponse),
+        "evaluate": (EVALUATE_KEY, EvaluateResponse),
+        "fit": (FIT_KEY, FitResponse),
+    }
     count = 0
     with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
         for line in sys.stdin:

@@ -18,6 +18,7 @@ from service.runtime import service as runtime_service
 from service.runtime.catalog import builtin_object
 from service.runtime.settings import Settings
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest
+from service.wire.fit import FitRequest, FitResponse, personalised
 from tests.live import TINY_PLAN, LiveServer
 
 UNIT = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -124,6 +125,31 @@ def test_plan_and_evaluate_answer_with_the_wire_models(http):
     detail = evaluation.json()
     assert detail["plan"]["scores"]["expected_cost"] == pytest.approx(best["scores"]["expected_cost"], rel=1e-4)
     assert detail["handover_configurations"] and detail["goal_configurations"]
+
+
+def test_a_fit_answers_with_the_model_and_a_plan_for_it_says_it_planned_for_it(http):
+    """Observations from the plans the service gave: the fit uses them all, and a plan request carrying the
+    fitted model answers with that model."""
+    plans = http.post("/v1/plan", json={**TINY_PLAN, "top_k": 3}).json()["plans"]
+    observations = [
+        {
+            "object": "mug",
+            "world_T_object": p["world_T_object"],
+            "object_T_tool": p["object_T_tool"],
+            "grasp": p["grasp_distribution"][0]["grasp"],
+            "q": p["most_probable"]["q"],
+        }
+        for p in plans
+    ]
+    resolution = TINY_PLAN["human_resolution"]
+    answer = http.post("/v1/fit", json={"observations": observations, "human_resolution": resolution})
+    assert answer.status_code == 200, answer.text
+    fitted = FitResponse.model_validate(answer.json())
+    assert fitted.observations == len(plans) and fitted.converged and fitted.log_likelihood < 0
+    assert all(e > 0 for e in [fitted.standard_errors.rationality, *fitted.standard_errors.rest])
+    request = personalised(PlanRequest.model_validate(TINY_PLAN), fitted.model)
+    planned = http.post("/v1/plan", content=request.model_dump_json(), headers={"content-type": "application/json"})
+    assert planned.json()["person_model"] == fitted.model.model_dump()
 
 
 def test_evaluate_errors_name_the_field(http):
@@ -302,7 +328,7 @@ def test_openapi_serves_client_generators_named_operations_tags_examples_and_the
     document = http.get("/openapi.json").json()
     operations = {op["operationId"]: op for path in document["paths"].values() for op in path.values()}
     assert set(operations) == {
-        "plan", "evaluate", "list_objects", "get_object", "human_urdf", "pr2_urdf", "healthz", "metrics"
+        "plan", "evaluate", "fit", "list_objects", "get_object", "human_urdf", "pr2_urdf", "healthz", "metrics"
     }  # fmt: skip
     assert all(op["tags"] and op["summary"] and op["description"] for op in operations.values())
     assert {tag["name"] for tag in document["tags"]} == {t for op in operations.values() for t in op["tags"]}
@@ -313,9 +339,10 @@ def test_openapi_serves_client_generators_named_operations_tags_examples_and_the
             r["content"]["application/json"]["schema"] == error_body for r in errors.values()
         )
     assert {"413", "422", "503", "504"} <= set(operations["plan"]["responses"])
+    assert {"413", "422", "503", "504"} <= set(operations["fit"]["responses"])
     assert "HTTPValidationError" not in json.dumps(document)
     schemas = document["components"]["schemas"]
-    for model in (PlanRequest, EvaluateRequest):
+    for model in (PlanRequest, EvaluateRequest, FitRequest):
         examples = schemas[model.__name__]["examples"]
         assert examples and all(model.model_validate(example) for example in examples)
     undescribed = [  # every field of every request, answer and error body
