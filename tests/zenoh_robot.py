@@ -26,7 +26,16 @@ from clients.ros import encode
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
 from service.wire.fit import FitResponse
-from service.wire.zenoh import EVALUATE_KEY, FIT_KEY, PLAN_KEY, PLANS, PR2_URDF_KEY, request_key, session_config, status_of
+from service.wire.zenoh import (
+    EVALUATE_KEY,
+    FIT_KEY,
+    PLAN_KEY,
+    PLANS,
+    PR2_URDF_KEY,
+    request_key,
+    session_config,
+    status_of,
+)
 from tests.zenoh_live import endpoint, free_port
 
 QUICK_RETRY = Retry(retries=100, backoff_s=0.05, max_backoff_s=0.5)

@@ -82,3 +82,22 @@ def users(
     request = _request(orientations, resolution, seed)
     path = run_user_study(out or Path("reports/users"), request, people, goals)
     typer.echo(f"report: {path}")
+
+
+@study_app.command("personalization")
+def personalization(
+    out: Out = None,
+    people: Annotated[int, typer.Option(min=2, help="Simulated people.")] = 4,
+    goal: Annotated[str, typer.Option(help="The mug goal planned for.")] = "shelf_right_upright",
+    orientations: Orientations = None,
+    resolution: Resolution = None,
+    seed: Seed = None,
+) -> None:
+    """Fit simulated people's models from n = 0-20 observed handovers, plan for the fits, and compare their true
+    expected cost with plans for the nominal model; parameter recovery against n (the seed draws the people;
+    8 orientations unless --orientations)."""
+    from service.studies.personalization import run_personalization_study
+
+    request = _request(orientations or 8, resolution, seed).model_copy(update={"goals": [goal]})
+    path = run_personalization_study(out or Path("reports/personalization"), request, people)
+    typer.echo(f"report: {path}")
