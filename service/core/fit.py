@@ -5,8 +5,8 @@ An observation is one offered candidate: every configuration the robot's grasp l
 (the IK solutions of every free human grasp, `offered`) and what the person did: the grasp TSR they took, whose
 likelihood is eq. 2 marginalised over that TSR's grasps and their configurations,
 `P(t) = sum_{q in Q_t} exp(-lam C(q)) / sum_{q in Q} exp(-lam C(q))`, or, where a tracker gave them, their arm's
-joint angles q_o, chosen among the offered configurations and itself (it replaces an equal offered one):
-`P(q_o) = exp(-lam C(q_o)) / (exp(-lam C(q_o)) + sum_{q in Q, q != q_o} exp(-lam C(q)))`.
+joint angles q_o, chosen among the offered configurations and itself (if it is not one of them):
+`P(q_o) = exp(-lam C(q_o)) / sum_{q in Q + {q_o}} exp(-lam C(q))`.
 
 Identifiability: `lam C(q) = lam s sqrt(sum w (q - q*)^2)` is unchanged by `w -> c^2 w, lam -> lam / c`, so w is
 fitted with its sum fixed to the prior's: lambda, the ratios of w and q* are the parameters. Grasp choices alone
@@ -43,9 +43,10 @@ EPS = 1e-12  # inside the cost's square root: its gradient is finite at q = q*; 
 
 @dataclass(frozen=True)
 class PersonModel:
-    """The choice model of one person: lambda, the cost weights w [7] and the rest configuration q* [7]."""
+    """The choice model of one person: lambda (a 0-d tensor while fitting), the cost weights w [7] and the rest
+    configuration q* [7]."""
 
-    rationality: float
+    rationality: float | torch.Tensor
     weights: torch.Tensor
     rest: torch.Tensor
 
@@ -111,9 +112,8 @@ def log_likelihoods(data: Observations, model: PersonModel, scale: float) -> tor
     everything = torch.logsumexp(torch.where(data.offered, logits, -torch.inf), -1)
     grasp = torch.logsumexp(torch.where(data.taken, logits, -torch.inf), -1) - everything
     joints = -lam * cost(data.joints, model.weights, model.rest, scale)
-    same = data.has_joints[:, None] & (data.q == data.joints[:, None]).all(-1)  # the observed one, if offered
-    others = torch.logsumexp(torch.where(data.offered & ~same, logits, -torch.inf), -1)
-    configuration = joints - torch.logaddexp(others, joints)
+    offered = (data.offered & (data.q == data.joints[:, None]).all(-1)).any(-1)  # q_o is one of Q
+    configuration = joints - torch.where(offered, everything, torch.logaddexp(everything, joints))
     return torch.where(data.has_joints, configuration, grasp)
 
 
@@ -167,7 +167,7 @@ class Parameters:
     def flat(self, x: torch.Tensor) -> torch.Tensor:
         """(lambda, w, q*) [15] of x, for the delta method."""
         model = self.model(x)
-        return torch.cat([model.rationality[None], model.weights, model.rest])
+        return torch.cat([torch.as_tensor(model.rationality)[None], model.weights, model.rest])
 
     def log_prior(self, x: torch.Tensor) -> torch.Tensor:
         prior, nominal = self.prior, self.prior.nominal

@@ -24,7 +24,7 @@ from rich.progress import Progress
 from service.core.costs import PAPER_SCALE
 from service.core.fit import PersonModel, draw_choices, offered, stack
 from service.core.planner import discretise_grasps
-from service.runtime.fitting import run_fit
+from service.runtime.fitting import run_fit, wire_model
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.poses import matrix_to_pose
 from service.runtime.problems import build_problem, region
@@ -37,7 +37,10 @@ SIZES = (0, 1, 2, 5, 10, 20)
 KINDS = ("grasp", "grasp+joints")
 # The people: lambda log-uniform on [3, 30]; each weight x exp(U[-0.7, 0.7]), renormalised to the nominal sum (the
 # fit identifies w up to scale); each rest angle + U[-0.3, 0.3] rad, within the joint limits (0.05 rad inside).
-RANGES = {"rationality": (3.0, 30.0), "log_weight_factor": 0.7, "rest_shift_rad": 0.3}
+RATIONALITY_RANGE = (3.0, 30.0)
+LOG_WEIGHT_FACTOR = 0.7
+REST_SHIFT_RAD = 0.3
+RANGES = {"rationality": RATIONALITY_RANGE, "log_weight_factor": LOG_WEIGHT_FACTOR, "rest_shift_rad": REST_SHIFT_RAD}
 
 
 @dataclass(frozen=True)
@@ -50,11 +53,11 @@ class SimulatedPerson:
 
 def draw_model(nominal: PersonModel, limits: torch.Tensor, generator: torch.Generator) -> PersonModel:
     """One person's true model, from `RANGES`."""
-    low, high = RANGES["rationality"]
+    low, high = RATIONALITY_RANGE
     u = torch.rand(15, generator=generator, dtype=torch.float64)
     lam = math.exp(math.log(low) + (math.log(high) - math.log(low)) * float(u[0]))
-    weights = nominal.weights * torch.exp(RANGES["log_weight_factor"] * (2 * u[1:8] - 1))
-    rest = nominal.rest + RANGES["rest_shift_rad"] * (2 * u[8:] - 1)
+    weights = nominal.weights * torch.exp(LOG_WEIGHT_FACTOR * (2 * u[1:8] - 1))
+    rest = nominal.rest + REST_SHIFT_RAD * (2 * u[8:] - 1)
     rest = torch.maximum(torch.minimum(rest, limits[:, 1] - 0.05), limits[:, 0] + 0.05)
     return PersonModel(lam, weights * (nominal.weights.sum() / weights.sum()), rest)
 
@@ -90,8 +93,7 @@ def people(request: PlanRequest, count: int, handovers: int = max(SIZES)) -> lis
             )
             for i, c in zip(kept, chosen, strict=True)
         )
-        wire = WirePersonModel(rationality=model.rationality, weights=model.weights.tolist(), rest=model.rest.tolist())
-        crowd.append(SimulatedPerson(wire, observations))
+        crowd.append(SimulatedPerson(wire_model(model), observations))
     return crowd
 
 
@@ -225,7 +227,7 @@ def run_personalization_study(
                     bar.advance(task)
     summary = summarise(rows)
     report.text(
-        f"{count} simulated people (lambda log-uniform on {RANGES['rationality']}, weights x exp(U[-0.7, 0.7]) "
+        f"{count} simulated people (lambda log-uniform on {RATIONALITY_RANGE}, weights x exp(U[-0.7, 0.7]) "
         "renormalised, rest + U[-0.3, 0.3] rad), each offered 20 random candidates; for each number n of observed "
         "handovers the person's model is fitted (MAP, the nominal model as the prior), the request planned for the "
         "fit, and the plan's expected total cost evaluated under the person's true model. `excess_over_oracle`: "
