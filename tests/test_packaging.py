@@ -60,7 +60,7 @@ def distributions(layers: set[str]) -> set[str]:
 
 def test_the_base_install_has_no_torch_no_scipy_and_no_plotting():
     assert not names(GROUPS["base"]) & {"torch", "pytorch-kinematics", "scipy", "matplotlib", "fastapi", "uvicorn"}
-    assert "scipy" not in names(GROUPS["server"]) and "matplotlib" not in names(GROUPS["server"])
+    assert "matplotlib" not in names(GROUPS["server"])  # SciPy is the server's: the person-model fit
 
 
 @pytest.mark.parametrize("install", INSTALLS)

@@ -25,7 +25,7 @@ from clients.messages import Duration, Header, JointState
 from clients.ros import encode
 from clients.zenoh import NoPlannerError, PlannerTimeoutError, Retry, ServiceError, ZenohClient
 from service.wire import EvaluateRequest, EvaluateResponse, PlanRequest, PlanResponse
-from service.wire.fit import FitResponse
+from service.wire.fit import FitRequest, FitResponse
 from service.wire.zenoh import (
     EVALUATE_KEY,
     FIT_KEY,
@@ -62,7 +62,8 @@ def outcome(call: Callable[[], Any]) -> dict[str, Any]:
 
 
 def round_trip(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
-    """A plan, then an evaluation of its best candidate, and the planners' instances."""
+    """A plan, then an evaluation of its best candidate, a fit of the person who took its likeliest grasp, and
+    the planners' instances."""
     with ZenohClient(endpoints, retry=QUICK_RETRY, timeout_s=60) as client:
         request = PlanRequest.model_validate(plan)
         response = client.plan(request)
@@ -74,9 +75,19 @@ def round_trip(endpoints: list[str], plan: dict[str, Any]) -> dict[str, Any]:
                 object_T_tool=best.object_T_tool,
             )
         )
+        observed = {
+            **request.model_dump(mode="json", include={"object"}),
+            "world_T_object": best.world_T_object.model_dump(),
+            "object_T_tool": best.object_T_tool.model_dump(),
+            "grasp": best.grasp_distribution[0].grasp,
+        }
+        fit = client.fit(
+            FitRequest.model_validate({"observations": [observed], "human_resolution": plan["human_resolution"]})
+        )
         return {
             "plan": response.model_dump(mode="json"),
             "evaluation": evaluation.model_dump(mode="json"),
+            "fit": fit.model_dump(mode="json"),
             "planners": client.planners(),
         }
 

@@ -17,6 +17,7 @@ from clients.http import AsyncHandoverClient, HandoverClient, Retry, ServiceErro
 from clients.retry import retry_after
 from service.runtime.settings import Settings
 from service.wire import EvaluateRequest, ObjectSpec, PlanRequest, PlanResponse
+from service.wire.fit import FitRequest, FitResponse, ObservedHandover, personalised
 from tests.live import TINY_PLAN, LiveServer, loopback_socket
 
 TINY = PlanRequest.model_validate(TINY_PLAN)
@@ -86,6 +87,16 @@ def test_plan_and_evaluate_round_trip_as_wire_models(client):
     assert evaluation.plan is not None and evaluation.plan.robot_q is not None
     assert evaluation.plan.scores.expected_cost == pytest.approx(best.scores.expected_cost, rel=1e-4)
     assert sum(c.probability for c in evaluation.handover_configurations) == pytest.approx(1.0, abs=1e-6)
+    observed = ObservedHandover(
+        object="mug",
+        world_T_object=best.world_T_object.model_dump(),
+        object_T_tool=best.object_T_tool.model_dump(),
+        grasp=best.grasp_distribution[0].grasp,
+        q=best.most_probable.q,
+    )
+    fit = client.fit(FitRequest(observations=[observed], human_resolution=TINY.human_resolution))
+    assert isinstance(fit, FitResponse) and fit.observations == 1 and fit.converged
+    assert client.plan(personalised(request, fit.model)).person_model == fit.model
 
 
 def test_objects_urdfs_health_and_metrics(client):

@@ -74,6 +74,7 @@ def test_query_round_trip_gives_the_http_answer(planner):
     assert without_timings(result["plan"]) == without_timings(over_http(planner, json.dumps(TINY_PLAN))["ok"])
     evaluation = result["evaluation"]["plan"]
     assert evaluation["scores"]["expected_cost"] == pytest.approx(plan.plans[0].scores.expected_cost, rel=1e-4)
+    assert result["fit"]["observations"] == 1 and result["fit"]["model"]["rationality"] > 0
     assert len(result["planners"]) == 1  # the planner's zenoh id, in hex without leading zeros
     assert re.fullmatch(r"[0-9a-f]{1,32}", result["planners"][0])
 
