@@ -51,7 +51,7 @@ WEB = {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "prometheus_client",
 FORBIDDEN = {
     "kinematics": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
     "service.errors": WEB | {"torch", "pydantic"},
-    "service.core": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
+    "service.core": WEB | {"pydantic", "yaml", "matplotlib"},  # SciPy: the person-model fit's optimiser
     "service.wire": (WEB - {"zenoh"}) | {"torch", "numpy", "pytorch_kinematics", "yaml", "scipy", "matplotlib"},
     "service.runtime": {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "scipy", "matplotlib"},
     "service.viewer": {"fastapi", "starlette", "uvicorn", "zenoh", "prometheus_client"},

@@ -23,8 +23,8 @@ from service.core.errors import PlanningError, PlanningTimeoutError
 from service.core.grasps import GraspSet
 from service.core.metrics import DTYPE, GoalCosts, goal_costs
 from service.core.objects import HandoverObject
+from service.core.regrasp import regrasp_at_best
 from service.core.scene import Person, RobotPlacement
-from service.core.transfer import regrasp_at_best
 
 # Human IK solutions per batch (16,384 targets at the default 16 swivel samples, 32 solutions per target): the
 # working memory of a batch is ~110 bytes per solution (IK, cost and reduction in float64; measured), ~60 MB.

@@ -11,9 +11,8 @@ so the expected transfer of a grasp at a handover pose p is
 `E[C] = sum_q P(q) (C(q) + E_goal[k(q)] + transfer_weight T[p, k(q)])`: the term joins the goal stage
 (`expected_goal`). Batched over handover configurations x goal configurations, in chunks of poses.
 
-With the transfer cost on, a grasp with no configuration at any goal costs a regrasp as a real action: the best
-grasp's expected goal cost plus the regrasp penalty (the motion of a regrasp is not costed), instead of the
-penalty alone.
+With the transfer cost on, a grasp with no configuration at any goal costs a regrasp as a real action
+(`service.core.regrasp`).
 """
 
 from __future__ import annotations
@@ -24,9 +23,9 @@ import torch
 
 from service.core.costs import WeightedDistance
 from service.core.errors import PlanningError
-from service.core.metrics import DTYPE, CandidateMetrics, GoalCosts, GraspStats
+from service.core.metrics import DTYPE, CandidateMetrics, GraspStats
 
-if TYPE_CHECKING:  # the problem module calls `regrasp_at_best`
+if TYPE_CHECKING:
     from service.core.problem import GoalSolutions, Problem, Solutions
 
 PAIRS_PER_CHUNK = 2**21  # (handover configuration, goal configuration) pairs per batch: ~100 MB of float64
@@ -116,16 +115,3 @@ def with_transfer(
     metrics.expected_goal = metrics.expected_goal + extra
     metrics.expected = metrics.expected + extra
     return metrics
-
-
-def regrasp_at_best(costs: GoalCosts, penalty: float) -> GoalCosts:
-    """Goal costs where a grasp without goal configurations costs the best grasp's expected goal cost plus the
-    penalty (its mean cost likewise), instead of the penalty alone."""
-    has = costs.count > 0
-    best_expected = torch.where(has, costs.expected, torch.inf).min()
-    best_average = torch.where(has, costs.average, torch.inf).min()
-    return GoalCosts(
-        count=costs.count,
-        expected=torch.where(has, costs.expected, best_expected + penalty),
-        average=torch.where(has, costs.average, best_average + penalty),
-    )

@@ -66,3 +66,22 @@ def test_serve_names_a_bad_variable(monkeypatch):
     monkeypatch.setenv("HANDOVER_COMPUTE_WORKERS", "lots")
     result = runner.invoke(app, ["serve"])
     assert result.exit_code == 2 and "HANDOVER_COMPUTE_WORKERS" in result.output
+
+
+def test_fit_reads_a_request_file_prints_the_model_and_names_a_bad_observation(tmp_path):
+    import json
+
+    from service.wire.fit import FitRequest, FitResponse
+
+    observation = FitRequest.model_json_schema()["examples"][0]["observations"][0]
+    request = {"observations": [observation], "human_resolution": {"metres": 0.05, "radians": 1.0}}
+    good, bad = tmp_path / "fit.json", tmp_path / "bad.yaml"
+    good.write_text(json.dumps(request))
+    bad.write_text(json.dumps({**request, "observations": [observation, {**observation, "grasp": "handle"}]}))
+    result = runner.invoke(app, ["fit", str(good), "--json"])
+    assert result.exit_code == 0, result.output
+    assert FitResponse.model_validate_json(result.output).observations == 1
+    table = runner.invoke(app, ["fit", str(good)])
+    assert table.exit_code == 0 and "lambda" in table.output and "q*[6]" in table.output
+    refused = runner.invoke(app, ["fit", str(bad)], env={"COLUMNS": "300"})
+    assert refused.exit_code == 2 and "observations.1.grasp" in " ".join(refused.output.split())

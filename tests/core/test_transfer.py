@@ -12,7 +12,8 @@ from service.core.costs import WeightedDistance
 from service.core.metrics import DTYPE, GoalCosts
 from service.core.planner import discretise_grasps, score_candidates
 from service.core.problem import solve_goals, solve_person
-from service.core.transfer import goal_distribution, regrasp_at_best, transfer_costs
+from service.core.regrasp import regrasp_at_best
+from service.core.transfer import goal_distribution, transfer_costs
 from service.runtime.problems import build_problem, region
 from service.wire import PlanRequest
 
