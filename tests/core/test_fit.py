@@ -82,8 +82,9 @@ def test_95_percent_intervals_cover_the_true_parameters_in_at_least_80_percent_o
     assert coverage.mean() >= 0.8
 
 
-def test_the_fit_moves_from_the_prior_towards_the_person_as_observations_grow(offers):
-    """Grasp choices only: the recovery error of (lambda, w, q*) at 40 observations is below that of the prior."""
+def test_observed_joint_angles_bring_the_rest_configuration_closer_than_the_prior(offers):
+    """For each of 3 people drawn from the prior, 40 handovers with joint angles: the fitted q* is nearer the
+    person's than the prior's q* is."""
     problem, found = offers
     prior = Prior(nominal(problem), *SPREADS)
     limits = problem.person.arm.joint_limits.to(torch.float64)
