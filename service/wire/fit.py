@@ -3,9 +3,10 @@ answer (lambda, w and q* with standard errors), and the model a plan request tak
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Any, Dict, List, Optional, Union
 
 from pydantic import ConfigDict, Field
+from typing_extensions import Annotated
 
 from service.wire.geometry import Angle, Pose, Strict
 from service.wire.objects import ObjectSpec
@@ -22,7 +23,7 @@ class ObservedHandover(Strict):
     tracker gave them, their arm's joint angles)."""
 
     object: Annotated[
-        Annotated[str, Field(min_length=1, max_length=64)] | ObjectSpec,
+        Union[Annotated[str, Field(min_length=1, max_length=64)], ObjectSpec],
         Field(description="A built-in object's name (GET /v1/objects), or a whole object."),
     ]
     world_T_object: Annotated[Pose, Field(description="The object at the handover, in `world`.")]
@@ -32,7 +33,7 @@ class ObservedHandover(Strict):
         str, Field(min_length=1, max_length=128, description="The name of the human grasp TSR the person took.")
     ]
     q: Annotated[
-        Annotated[list[Angle], Field(min_length=7, max_length=7)] | None,
+        Optional[Annotated[List[Angle], Field(min_length=7, max_length=7)]],
         Field(description="The person's arm joint angles at the handover, radians, where a tracker gave them."),
     ] = None
 
@@ -46,12 +47,12 @@ class FitPrior(Strict):
     )
     rationality_sd: Annotated[Spread, Field(description="The prior's standard deviation of log lambda.")] = 1.0
     weights: Annotated[
-        Annotated[list[PositiveCost], Field(min_length=7, max_length=7)] | None,
+        Optional[Annotated[List[PositiveCost], Field(min_length=7, max_length=7)]],
         Field(description="The nominal cost weights w, 7 numbers from 0.001 to 1000; null: the arm model's."),
     ] = None
     weights_sd: Annotated[Spread, Field(description="The prior's standard deviation of each log weight.")] = 0.5
     rest: Annotated[
-        Annotated[list[Angle], Field(min_length=7, max_length=7)] | None,
+        Optional[Annotated[List[Angle], Field(min_length=7, max_length=7)]],
         Field(description="The nominal rest configuration q*, radians; null: the arm model's."),
     ] = None
     rest_sd: Annotated[Spread, Field(description="The prior's standard deviation of each rest angle, radians.")] = 0.3
@@ -85,7 +86,7 @@ class FitRequest(Strict):
     )
 
     observations: Annotated[
-        list[ObservedHandover], Field(max_length=MAX_OBSERVATIONS, description="The handovers the person took.")
+        List[ObservedHandover], Field(max_length=MAX_OBSERVATIONS, description="The handovers the person took.")
     ]
     prior: Annotated[FitPrior, Field(description="The prior, centred on the nominal model.")] = FitPrior()
     min_observations: Annotated[
@@ -108,8 +109,8 @@ class PersonModel(Strict):
     """A person's choice model: lambda, the cost weights w and the rest configuration q* (radians)."""
 
     rationality: Annotated[float, Field(description="The choice model's lambda.")]
-    weights: Annotated[list[float], Field(description="The cost weights w, per radian squared, in joint order.")]
-    rest: Annotated[list[float], Field(description="The rest configuration q*, radians, in joint order.")]
+    weights: Annotated[List[float], Field(description="The cost weights w, per radian squared, in joint order.")]
+    rest: Annotated[List[float], Field(description="The rest configuration q*, radians, in joint order.")]
 
 
 class FitResponse(Strict):
@@ -122,14 +123,14 @@ class FitResponse(Strict):
     log_posterior: Annotated[float, Field(description="The log posterior at the optimum, up to a constant.")]
     observations: Annotated[int, Field(description="Observations used.")]
     converged: Annotated[bool, Field(description="Whether the optimiser converged.")]
-    warnings: Annotated[list[str], Field(description="What the caller should know about this fit.")]
-    timings_s: Annotated[dict[str, float], Field(description="Seconds per phase, and total.")]
+    warnings: Annotated[List[str], Field(description="What the caller should know about this fit.")]
+    timings_s: Annotated[Dict[str, float], Field(description="Seconds per phase, and total.")]
 
 
 def personalised(request: PlanRequest, model: PersonModel) -> PlanRequest:
     """`request` planned for `model`: its rationality and weighted-distance cost (ValueError for a model outside
     a plan request's bounds)."""
-    values: dict[str, Any] = request.model_dump()
+    values: Dict[str, Any] = request.model_dump()
     values["rationality"] = model.rationality
     values["cost"] = {"type": "weighted_distance", "weights": model.weights, "rest": model.rest}
     return PlanRequest.model_validate(values)

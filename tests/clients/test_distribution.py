@@ -1,26 +1,25 @@
 """The client distribution (`clients/pyproject.toml`, `handover-clients`): the minimum Python of its code, its
-dependencies, and a fresh virtual environment of the newest Python here with only it installed, which plans against
-a running planner in every wire format; the payloads it writes decode, by decoders other than rosbags, to the values
-of the JSON form."""
+dependencies, and fresh virtual environments with only it installed (the newest Python here, and the oldest it allows
+with the releases pip picks there and with its dependencies' lower bounds), each of which plans against a running
+planner in every wire format; the payloads they write decode, by decoders other than rosbags, to the values of the
+JSON form."""
 
 from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import pytest
 
 from clients import ros
 from tests.clients.decoders import cdr_decode, genpy_decode, without_seq
+from tests.clients.venvs import CLIENTS, VENVS, python_of
 from tests.test_layout import ROOT
 from tests.test_packaging import GROUPS, names
 
-CLIENTS = tomllib.loads((ROOT / "clients" / "pyproject.toml").read_text())["project"]
 FORBIDDEN = {"torch", "pytorch-kinematics", "scipy", "matplotlib", "fastapi", "uvicorn"}
 REST = ["-0.5", "0.3", "-1.0", "-1.2", "0.5", "-0.8", "0.2"]
 TINY = ["--object", "mug", "-g", "shelf_right_upright", "--resolution", "0.05", "1.0", "--region", "1", "1", "2"]
@@ -30,9 +29,11 @@ KINDS["r_gripper_controller/command"] = "Pr2GripperCommand"
 
 
 def minimum_python(*paths: Path) -> str:
-    """The minimum Python 3 version vermin computes for the code under `paths` (e.g. "3.8")."""
+    """The minimum Python 3 version vermin computes for the code under `paths` (e.g. "3.8"), annotations taken
+    as evaluated (pydantic and typer evaluate them at runtime) and `X | Y` unions detected."""
+    vermin = [str(Path(sys.executable).with_name("vermin")), "--no-tips", "--violations", "-t=3.8-"]
     result = subprocess.run(
-        [str(Path(sys.executable).with_name("vermin")), "--no-tips", "--violations", "-t=3.8-", *map(str, paths)],
+        [*vermin, "--eval-annotations", "--feature", "union-types", *map(str, paths)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -56,32 +57,12 @@ def test_its_dependencies_are_the_base_groups_and_none_of_the_planners():
     assert not names(CLIENTS["dependencies"]) & FORBIDDEN
 
 
-def newest_python() -> Path:
-    """The newest CPython here: this one or one of pyenv's."""
-    found = {tuple(sys.version_info[:2]): Path(sys.executable)}
-    for python in (Path.home() / ".pyenv" / "versions").glob("3.*/bin/python3"):
-        version = tuple(int(part) for part in python.parents[1].name.split(".")[:2])
-        found[version] = python
-    return found[max(found)]
+@pytest.fixture(scope="module", params=list(VENVS))
+def venv(request: pytest.FixtureRequest, client_venv) -> Path:
+    return client_venv(request.param)
 
 
-@pytest.fixture(scope="module")
-def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh venv of the newest Python with the client distribution built from a copy of its sources."""
-    top = tmp_path_factory.mktemp("distribution")
-    source = top / "source"
-    shutil.copytree(ROOT / "clients", source / "clients", ignore=shutil.ignore_patterns("__pycache__", "build"))
-    shutil.copytree(
-        ROOT / "service" / "wire", source / "service" / "wire", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    env = top / "venv"
-    subprocess.run([str(newest_python()), "-m", "venv", str(env)], check=True, timeout=120)
-    pip = [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
-    subprocess.run([*pip, str(source / "clients")], check=True, timeout=600)
-    return env
-
-
-def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
+def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path, request):
     script = (
         "import json, os, sys, importlib.metadata as m; import clients.cli, clients.executor, clients.http,"
         " clients.ros,"
@@ -95,13 +76,14 @@ def test_a_fresh_venv_has_it_without_the_planners_libraries(venv, tmp_path):
     result = subprocess.run([python, "-c", script], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     found = json.loads(result.stdout)
-    newest = subprocess.run(
-        [str(newest_python()), "-c", "import sys; print(list(sys.version_info[:2]))"],
+    which = VENVS[request.node.callspec.params["venv"]][0]
+    expected = subprocess.run(
+        [str(python_of(which)), "-c", "import sys; print(list(sys.version_info[:2]))"],
         capture_output=True,
         text=True,
         timeout=60,
     )
-    assert found["version"] == json.loads(newest.stdout)
+    assert found["version"] == json.loads(expected.stdout)
     assert found["clients"].startswith(str(venv)) and found["node"] and found["launch"]
     assert "handover-clients" in found["installed"] and "handover-planner" not in found["installed"]
     assert not FORBIDDEN & set(found["installed"]) and "torch" not in found["modules"]
