@@ -156,7 +156,7 @@ def summarise(rows: list[dict]) -> list[dict]:
     improvement over the nominal plan (n = 0), and the recovery errors, with 95 % confidence half-widths."""
     summary = []
     for kind in KINDS:
-        for n in SIZES:
+        for n in sorted({r["n"] for r in rows}):
             group = [r for r in rows if r["kind"] == kind and r["n"] == n]
             if not group:
                 continue
