@@ -56,7 +56,7 @@ FORBIDDEN = {
     "capsules": WEB | {"torch", "numpy", "pydantic", "yaml", "scipy", "matplotlib", "pytorch_kinematics"},
     "kinematics": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
     "service.errors": WEB | {"torch", "pydantic"},
-    "service.core": WEB | {"pydantic", "yaml", "scipy", "matplotlib"},
+    "service.core": WEB | {"pydantic", "yaml", "matplotlib"},  # SciPy: the person-model fit's optimiser
     "service.wire": (WEB - {"zenoh"}) | {"torch", "numpy", "pytorch_kinematics", "yaml", "scipy", "matplotlib"},
     "service.runtime": {"fastapi", "starlette", "uvicorn", "httpx", "zenoh", "scipy", "matplotlib"},
     "service.batch": WEB | {"scipy", "matplotlib"},

@@ -21,7 +21,15 @@ from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet, discretise
-from service.core.metrics import DTYPE, CandidateMetrics, GraspStats, candidate_metrics, ranking, reduce_targets
+from service.core.metrics import (
+    DTYPE,
+    CandidateMetrics,
+    GraspStats,
+    candidate_metrics,
+    ranking,
+    reduce_solutions,
+    reduce_targets,
+)
 from service.core.problem import (
     GoalSolutions,
     Problem,
@@ -29,9 +37,11 @@ from service.core.problem import (
     fill,
     per_chunk,
     solve_goals,
+    solve_person,
     solve_person_targets,
 )
 from service.core.scene import HandoverRegion
+from service.core.transfer import handover_transfer, with_transfer
 
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
 
@@ -65,16 +75,23 @@ def score_candidates(
     chunk = per_chunk(K * problem.solutions_per_target)
     count, Z, E, S = (torch.zeros(P, K, dtype=DTYPE) for _ in range(4))
     hand = GraspStats(count, Z, E, S, shift=torch.zeros(P, dtype=DTYPE))
+    transfer = torch.zeros(P, K, dtype=DTYPE) if goals is not None and problem.transfer_weight > 0 else None
     for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
         rows = slice(start, min(start + chunk, P))
-        solutions = solve_person_targets(problem, poses[rows], grasps.human.object_T_grasp)
-        shape = (rows.stop - start, K)
-        part = reduce_targets(solutions.cost, solutions.valid, solutions.target, shape, problem.rationality)
-        del solutions
+        if transfer is not None and goals is not None:  # the transfer needs every configuration (service.core.transfer)
+            solutions = solve_person(problem, poses[rows], grasps.human.object_T_grasp)
+            part = reduce_solutions(solutions.cost, solutions.valid, problem.rationality)
+            transfer[rows] = handover_transfer(problem, solutions, goals, part.shift)
+        else:
+            targets = solve_person_targets(problem, poses[rows], grasps.human.object_T_grasp)
+            shape = (rows.stop - start, K)
+            part = reduce_targets(targets.cost, targets.valid, targets.target, shape, problem.rationality)
         fill(hand, part, rows)
-        del part
-    return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
+    metrics = candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
+    if transfer is not None:
+        metrics = with_transfer(metrics, hand, transfer, grasps.free, problem.transfer_weight)
+    return metrics
 
 
 def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -23,6 +23,7 @@ from service.core.errors import PlanningError, PlanningTimeoutError
 from service.core.grasps import GraspSet
 from service.core.metrics import DTYPE, GoalCosts, goal_costs
 from service.core.objects import HandoverObject
+from service.core.regrasp import regrasp_at_best
 from service.core.scene import Person, RobotPlacement
 
 # Human IK solutions per batch (16,384 targets at the default 16 swivel samples, 32 solutions per target): the
@@ -76,6 +77,7 @@ class Problem:
     clearance: float
     thresholds: Thresholds
     body_clearance: float | None  # metres between the PR2 and the person (`service.core.collision`); None: unchecked
+    transfer_weight: float = 0.0  # > 0: the motion to the goal is costed (service.core.transfer)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rationality) and self.rationality >= 0):
@@ -84,6 +86,8 @@ class Problem:
             raise PlanningError(f"regrasp_penalty: expected a finite cost >= 0, got {self.regrasp_penalty}")
         if self.body_clearance is not None and not (math.isfinite(self.body_clearance) and self.body_clearance >= 0):
             raise PlanningError(f"body_clearance: expected finite metres >= 0 or None, got {self.body_clearance}")
+        if not (math.isfinite(self.transfer_weight) and self.transfer_weight >= 0):
+            raise PlanningError(f"transfer_weight: expected a finite weight >= 0, got {self.transfer_weight}")
         if self.goals.ndim != 3 or self.goals.shape[1:] != (4, 4) or len(self.goal_names) != self.goals.shape[0]:
             raise PlanningError("goals: expected [G, 4, 4] world_T_object poses with one name each")
 
@@ -173,4 +177,6 @@ def solve_goals(problem: Problem, human: GraspSet, deadline: float | None = None
             goal_costs(solutions.cost[rows], solutions.valid[rows], problem.rationality, problem.regrasp_penalty),
             rows,
         )
+    if problem.transfer_weight > 0:  # the transfer option's hook: a regrasp costed as a real action
+        costs = regrasp_at_best(costs, problem.regrasp_penalty)
     return GoalSolutions(solutions, costs)
