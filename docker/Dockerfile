@@ -14,6 +14,7 @@ RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
 
 WORKDIR /app
 COPY pyproject.toml README.md ./
+COPY capsules ./capsules
 COPY kinematics ./kinematics
 COPY service ./service
 COPY clients ./clients

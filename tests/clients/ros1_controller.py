@@ -56,13 +56,14 @@ def main(request, positions, pull_delay_s, scenario):
     rospy.Subscriber("/r_arm_controller/command", JointTrajectory, on_trajectory)
     rospy.Subscriber("/r_gripper_controller/command", pr2["pr2_controllers_msgs/Pr2GripperCommand"], on_gripper)
     rospy.Subscriber("/handover_pose", PoseStamped, on_pose)
-    rospy.Subscriber("/handover_robot/status", String, lambda m: seen["status"].append(json.loads(m.data)))
+    status = rospy.Subscriber("/handover_robot/status", String, lambda m: seen["status"].append(json.loads(m.data)))
     states = rospy.Publisher("/joint_states", JointState, queue_size=1)
     gripper_state = rospy.Publisher("/r_gripper_controller/state", pr2["pr2_controllers_msgs/JointControllerState"],
                                     queue_size=1)  # fmt: skip
     requests = rospy.Publisher("/handover_robot/request", String, queue_size=1, latch=True)
     deadline = time.monotonic() + 90
-    while requests.get_num_connections() == 0 and time.monotonic() < deadline:
+    # The node's request subscriber and its status publisher both connected, so that its first report reaches us.
+    while (requests.get_num_connections() == 0 or status.get_num_connections() == 0) and time.monotonic() < deadline:
         time.sleep(0.05)
     sent, refused_at = 0, None
 

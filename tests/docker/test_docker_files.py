@@ -112,11 +112,11 @@ def test_cmd_is_the_handover_entry_point_and_parses(monkeypatch):
 
 
 def test_the_image_installs_serving_only():
-    """The server extra, not the studies' plotting stack nor the test tools."""
+    """The server extra (SciPy included: the fit's optimiser), not the studies' plotting stack nor the test tools."""
     extras = re.search(r"pip install \S*\.\[([a-z,]+)\]", " ".join(steps("RUN")))
     assert extras and extras.group(1).split(",") == ["server"]
     server = " ".join(PYPROJECT["project"]["optional-dependencies"]["server"])
-    assert "torch" in server and "fastapi" in server and "scipy" not in server and "matplotlib" not in server
+    assert "torch" in server and "fastapi" in server and "matplotlib" not in server
 
 
 def test_exposed_port_is_the_default_port():

@@ -61,12 +61,15 @@ def test_the_reach_stops_between_batches():
 
 
 def test_the_details_stop_between_plans(monkeypatch):
-    request = PlanRequest.model_validate({"object": "mug", "region": {"counts": [2, 2, 2], "orientations": 8}})
+    # Without the body checks, whose re-scoring of reached candidates would take the budget before the details.
+    region_ = {"counts": [2, 2, 2], "orientations": 8}
+    request = PlanRequest.model_validate({"object": "mug", "region": region_, "body_clearance": None})
     problem = build_problem(request)
     scored = planner.search(problem, region(request.region))
 
     def reaches_all(problem, world_T_tool):  # the reach made instant: the budget runs out in the details
-        return torch.ones(world_T_tool.shape[0], dtype=torch.bool), torch.zeros(world_T_tool.shape[0], 7)
+        n = world_T_tool.shape[0]
+        return torch.ones(n, dtype=torch.bool), torch.zeros(n, 7), torch.zeros(n, dtype=torch.bool)
 
     monkeypatch.setattr(planner, "reach", reaches_all)
     late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.2, "describing the plans")
