@@ -39,6 +39,11 @@ def nominal(problem) -> PersonModel:
     return PersonModel(10.0, problem.person.arm.weights, problem.person.arm.rest)
 
 
+def prior_and_limits(problem) -> tuple[Prior, torch.Tensor]:
+    """The nominal prior of the tests' spreads, and the person's joint limits in float64."""
+    return Prior(nominal(problem), *SPREADS), problem.person.arm.joint_limits.to(torch.float64)
+
+
 def draw_person(prior: Prior, generator: torch.Generator) -> PersonModel:
     """A person drawn from the prior (weights renormalised to the prior's sum, as the fit identifies them)."""
     n = prior.nominal
@@ -65,8 +70,7 @@ def test_95_percent_intervals_cover_the_true_parameters_in_at_least_80_percent_o
     interval (estimate +- 1.96 standard errors) covers the true value in at least 80 % of the 20 people, for
     lambda, and over all 15 numbers together."""
     problem, found = offers
-    prior = Prior(nominal(problem), *SPREADS)
-    limits = problem.person.arm.joint_limits.to(torch.float64)
+    prior, limits = prior_and_limits(problem)
     generator = torch.Generator().manual_seed(7)
     covered = []
     for _ in range(20):
@@ -86,8 +90,7 @@ def test_observed_joint_angles_bring_the_rest_configuration_closer_than_the_prio
     """For each of 3 people drawn from the prior, 40 handovers with joint angles: the fitted q* is nearer the
     person's than the prior's q* is."""
     problem, found = offers
-    prior = Prior(nominal(problem), *SPREADS)
-    limits = problem.person.arm.joint_limits.to(torch.float64)
+    prior, limits = prior_and_limits(problem)
     generator = torch.Generator().manual_seed(3)
     gains = []
     for _ in range(3):
@@ -102,8 +105,8 @@ def test_observed_joint_angles_bring_the_rest_configuration_closer_than_the_prio
 
 def test_no_observations_give_the_prior_and_its_spread(offers):
     problem, _ = offers
-    prior = Prior(nominal(problem), *SPREADS)
-    result = fit(stack([], [], []), prior, problem.person.arm.joint_limits.to(torch.float64), PAPER_SCALE)
+    prior, limits = prior_and_limits(problem)
+    result = fit(stack([], [], []), prior, limits, PAPER_SCALE)
     assert result.observations == 0 and result.log_likelihood == 0.0
     assert result.model.rationality == pytest.approx(10.0)
     torch.testing.assert_close(result.model.weights, prior.nominal.weights)
