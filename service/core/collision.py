@@ -12,14 +12,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 
 import torch
 
 from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules, link_frames
-from service.core.metrics import CandidateMetrics, GoalCosts, GraspStats, candidate_metrics, reduce_solutions
-from service.core.problem import Problem, per_chunk, solve_person
+from service.core.problem import Problem
 from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 
 # The robot links that the hand meets by holding the object: the grasp conflicts' gripper spheres cover them.
@@ -87,22 +86,38 @@ def _checked_pairs(arm: CapsuleSet, robot: CapsuleSet) -> torch.Tensor:
     return ~(hand[:, None] & gripper[None, :])
 
 
+def arm_clear(
+    problem: Problem,
+    arm_segments: tuple[torch.Tensor, torch.Tensor],
+    arm_at: torch.Tensor,
+    robot_segments: tuple[torch.Tensor, torch.Tensor],
+    robot_at: torch.Tensor,
+) -> torch.Tensor:
+    """[n]: for n (arm, PR2) pairs, the arm placed as `arm_at` [n] of segments [m, A, 3] and the PR2 as `robot_at`
+    [n] of segments [b, C, 3], whether the arm is at least `body_clearance` from the PR2 (its gripper excepted
+    for the hand), in chunks of pairs."""
+    assert problem.body_clearance is not None
+    _, arm = person_capsules(problem.person.stature, problem.person.side)
+    robot = robot_capsules(problem.robot.torso)
+    checked = _checked_pairs(arm, robot)
+    clear = torch.zeros(arm_at.shape[0], dtype=torch.bool)
+    for pairs in torch.arange(arm_at.shape[0]).split(CONFIGURATIONS_PER_CHUNK):
+        arm_part = tuple(x[arm_at[pairs]] for x in arm_segments)
+        robot_part = tuple(x[robot_at[pairs]] for x in robot_segments)
+        gap = least_gap(arm, arm_part, robot, robot_part, problem.body_clearance, checked)  # type: ignore[arg-type]
+        clear[pairs] = gap >= problem.body_clearance
+    return clear
+
+
 def person_clear(problem: Problem, person_q: torch.Tensor, valid: torch.Tensor, robot_q: torch.Tensor) -> torch.Tensor:
     """[b, M]: the person's configurations person_q [b, M, 7] that are `valid` [b, M] and whose arm is at least
     `body_clearance` from the PR2 at robot_q [b, 7] (its gripper excepted for the hand)."""
-    assert problem.body_clearance is not None
     clear = torch.zeros_like(valid)
     row, column = valid.nonzero(as_tuple=True)
     if row.numel():
-        robot, (start, end) = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
-        checked: torch.Tensor | None = None
-        for rows, columns in zip(
-            row.split(CONFIGURATIONS_PER_CHUNK), column.split(CONFIGURATIONS_PER_CHUNK), strict=True
-        ):
-            arm, arm_segments = person_arm(problem.person, person_q[rows, columns].to(torch.float64))  # [n, A, 3]
-            checked = _checked_pairs(arm, robot) if checked is None else checked
-            gap = least_gap(arm, arm_segments, robot, (start[rows], end[rows]), problem.body_clearance, checked)
-            clear[rows, columns] = gap >= problem.body_clearance
+        _, arm_segments = person_arm(problem.person, person_q[row, column].to(torch.float64))  # [n, A, 3]
+        _, robot_segments = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
+        clear[row, column] = arm_clear(problem, arm_segments, torch.arange(row.shape[0]), robot_segments, row)
     return clear
 
 
@@ -128,30 +143,6 @@ def closest_pair(problem: Problem, robot_q: torch.Tensor, person_q: torch.Tensor
     flat = int(gap.argmin())
     i, j = divmod(flat, len(robot))
     return ClosestPair(robot.links[j], person_links[i], float(gap[i, j]))
-
-
-def masked_metrics(
-    problem: Problem,
-    object_T_palm: torch.Tensor,
-    free: torch.Tensor,
-    goal_costs: GoalCosts | None,
-    world_T_object: torch.Tensor,
-    robot_q: torch.Tensor,
-) -> CandidateMetrics:
-    """Metrics [b, 1] of b candidates (handover poses world_T_object [b, 4, 4], the human grasps [K, 4, 4] that
-    each one's robot grasp leaves `free` [b, K], the PR2 at robot_q [b, 7]) over the person's configurations
-    that are clear of the PR2: the candidates' metrics once the ones through the robot's arm have left Q."""
-    K = object_T_palm.shape[0]
-    parts = []
-    for rows in torch.arange(world_T_object.shape[0]).split(per_chunk(K * problem.solutions_per_target)):
-        solutions = solve_person(problem, world_T_object[rows], object_T_palm)  # [b, K, N]
-        b, _, N = solutions.valid.shape
-        valid = (solutions.valid & free[rows, :, None]).reshape(b, K * N)
-        clear = person_clear(problem, solutions.q.reshape(b, K * N, 7), valid, robot_q[rows])
-        parts.append(reduce_solutions(solutions.cost, clear.reshape(b, K, N), problem.rationality))
-        del solutions
-    stats = GraspStats(*(torch.cat([getattr(part, f.name) for part in parts]) for f in fields(GraspStats)))
-    return candidate_metrics(stats, torch.ones(K, 1, dtype=torch.bool), goal_costs)
 
 
 @dataclass(frozen=True)

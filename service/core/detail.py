@@ -13,9 +13,9 @@ import torch
 from service.core.collision import ClosestPair, closest_pair, person_clear
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
-from service.core.metrics import DTYPE, CandidateMetrics, candidate_metrics, reduce_solutions
-from service.core.problem import GoalSolutions, Problem, Solutions, Thresholds, solve_person
-from service.core.transfer import handover_transfer, with_transfer
+from service.core.masking import solution_metrics
+from service.core.metrics import DTYPE, CandidateMetrics
+from service.core.problem import GoalSolutions, Problem, Thresholds, solve_person
 
 HISTOGRAM_BINS = 20
 
@@ -115,13 +115,7 @@ def describe(
             )
         valid = clear.reshape(valid.shape)
     cost = hand.cost[0].to(DTYPE)
-    stats = reduce_solutions(cost[None], valid[None], lam)
-    ones = torch.ones(len(human), 1, dtype=torch.bool)
-    metrics = candidate_metrics(stats, ones, goals.costs if goals is not None else None)
-    if goals is not None and problem.transfer_weight > 0:  # the transfer option's hook (service.core.transfer)
-        free_hand = Solutions(hand.q, valid[None], hand.cost)
-        transfer = handover_transfer(problem, free_hand, goals, stats.shift)
-        metrics = with_transfer(metrics, stats, transfer, ones, problem.transfer_weight)
+    stats, metrics = solution_metrics(problem, hand, valid[None], goals)
     total_Z = stats.Z.sum()
     if total_Z == 0:
         raise PlanningError("the candidate leaves the person no configuration at the handover")

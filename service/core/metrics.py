@@ -1,9 +1,9 @@
 """The person's choice model and the three metrics of a candidate, computed in factorised form.
 
 Per (handover pose p, human grasp k) the IK solutions s reduce to `count`, `Z = sum_s exp(-lam (C - m_p))`,
-`E = sum_s exp(-lam (C - m_p)) C` and `S = sum_s C`, with a shift m_p (the least cost at pose p) that cancels
-in every ratio and keeps large lam from underflowing. A robot grasp r only masks human grasps: `A[k, r]` is 1
-where r leaves k free. Then, for all (p, r) at once:
+`E = sum_s exp(-lam (C - m_p)) C`, `S = sum_s C` and `least = min_s C`, with a shift m_p (the least cost at
+pose p) that cancels in every ratio and keeps large lam from underflowing. A robot grasp r only masks human
+grasps: `A[k, r]` is 1 where r leaves k free. Then, for all (p, r) at once:
 
 - feasibility: `count @ A` configurations at the handover, plus, with goals, the goal configurations of the
   grasps that have one at the handover;
@@ -28,12 +28,14 @@ DTYPE = torch.float64  # reductions and metrics; IK runs in float32
 
 @dataclass
 class GraspStats:
-    """Sums over the IK solutions of each (..., grasp): shapes [..., K]; `shift` [...] is m in exp(-lam (C - m))."""
+    """Sums over the IK solutions of each (..., grasp), and their least cost (inf where none): shapes [..., K];
+    `shift` [...] is m in exp(-lam (C - m))."""
 
     count: torch.Tensor
     Z: torch.Tensor
     E: torch.Tensor
     S: torch.Tensor
+    least: torch.Tensor
     shift: torch.Tensor
 
 
@@ -50,6 +52,7 @@ def reduce_solutions(cost: torch.Tensor, valid: torch.Tensor, lam: float) -> Gra
         Z=weight.sum(-1),
         E=(weight * zero_cost).sum(-1),
         S=zero_cost.sum(-1),
+        least=masked.amin(-1),
         shift=shift,
     )
 
@@ -72,17 +75,21 @@ def reduce_targets(
         (valid.sum(-1).to(DTYPE), weight.sum(-1), (weight * zero_cost).sum(-1), zero_cost.sum(-1))
     )
     count, Z, E, S = sums.view(4, P, K)
-    return GraspStats(count=count, Z=Z, E=E, S=S, shift=shift)
+    least_cost = torch.full((P * K,), torch.inf, dtype=DTYPE)
+    least_cost[target] = least
+    return GraspStats(count=count, Z=Z, E=E, S=S, least=least_cost.view(P, K), shift=shift)
 
 
 @dataclass
 class GoalCosts:
-    """Per human grasp [K]: configurations at the goals, expected goal cost (lam) and mean goal cost (lam = 0),
-    the regrasp penalty standing in for both where the grasp has no configuration at any goal."""
+    """Per human grasp [K]: configurations at the goals, expected goal cost (lam), mean goal cost (lam = 0) and
+    least goal cost, the regrasp penalty standing in for all three where the grasp has no configuration at any
+    goal."""
 
     count: torch.Tensor
     expected: torch.Tensor
     average: torch.Tensor
+    least: torch.Tensor
 
 
 def goal_costs(cost: torch.Tensor, valid: torch.Tensor, lam: float, regrasp_penalty: float) -> GoalCosts:
@@ -96,6 +103,7 @@ def goal_costs(cost: torch.Tensor, valid: torch.Tensor, lam: float, regrasp_pena
         count=count,
         expected=torch.where(has, E / torch.where(has, Z, 1.0), penalty),
         average=torch.where(has, S / torch.where(has, count, 1.0), penalty),
+        least=torch.where(has, stats.least[:, 0], penalty),
     )
 
 
@@ -152,6 +160,24 @@ def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | N
 
 
 METRICS = ("expected", "average", "average_pooled", "feasibility")
+
+
+def least_contributions(least: torch.Tensor, goals: GoalCosts | None, metric: str) -> torch.Tensor:
+    """[P, K]: per (handover pose, human grasp), the least item that a configuration of the grasp adds to the
+    mean that the cost `metric` is, from the grasps' least handover costs `least` [P, K] (inf where none). A
+    candidate's `metric` over any non-empty subset of its configurations is at least the least of these over its
+    free grasps: `expected` is a Boltzmann-weighted mean over the configurations q of C(q) + E_goal[k(q)] (the
+    transfer cost, where on, adds a term >= 0), `average` the plain mean of C(q) + A_goal[k(q)], and
+    `average_pooled` the mean over the handover costs, the goal costs of the grasps held and the regrasps."""
+    if goals is None:
+        return least
+    if metric == "expected":
+        return least + goals.expected
+    if metric == "average":
+        return least + goals.average
+    if metric == "average_pooled":
+        return torch.where(torch.isfinite(least), torch.minimum(least, goals.least), torch.inf)
+    raise ValueError(f"metric: expected one of {METRICS[:3]}, got {metric!r}")
 
 
 def ranking(metrics: CandidateMetrics, metric: str) -> torch.Tensor:

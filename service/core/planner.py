@@ -10,17 +10,18 @@ value of the computing process) is checked between chunks of every phase: goal I
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import torch
 
 from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
-from service.core.collision import masked_metrics, robot_clear
+from service.core.collision import robot_clear
 from service.core.conflicts import free_grasps
 from service.core.detail import Detail, describe
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet, discretise
+from service.core.masking import cost_bounds, masked_metrics
 from service.core.metrics import (
     DTYPE,
     CandidateMetrics,
@@ -68,13 +69,15 @@ def discretise_grasps(problem: Problem) -> Grasps:
 
 def score_candidates(
     problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
-) -> CandidateMetrics:
-    """Metrics [P, R] of every handover pose with every robot grasp: human IK in chunks of poses, each of at most
-    `IK_SOLUTIONS_PER_CHUNK` solutions (or one pose)."""
+) -> tuple[CandidateMetrics, torch.Tensor]:
+    """Metrics [P, R] of every handover pose with every robot grasp, and each (pose, human grasp)'s least
+    handover cost [P, K]: human IK in chunks of poses, each of at most `IK_SOLUTIONS_PER_CHUNK` solutions (or one
+    pose)."""
     P, K = poses.shape[0], len(grasps.human)
     chunk = per_chunk(K * problem.solutions_per_target)
     count, Z, E, S = (torch.zeros(P, K, dtype=DTYPE) for _ in range(4))
-    hand = GraspStats(count, Z, E, S, shift=torch.zeros(P, dtype=DTYPE))
+    least = torch.full((P, K), torch.inf, dtype=DTYPE)
+    hand = GraspStats(count, Z, E, S, least, shift=torch.zeros(P, dtype=DTYPE))
     transfer = torch.zeros(P, K, dtype=DTYPE) if goals is not None and problem.transfer_weight > 0 else None
     for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
@@ -91,7 +94,7 @@ def score_candidates(
     metrics = candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
     if transfer is not None:
         metrics = with_transfer(metrics, hand, transfer, grasps.free, problem.transfer_weight)
-    return metrics
+    return metrics, least
 
 
 def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -121,12 +124,14 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
 
 @dataclass
 class Search:
-    """Every candidate of a problem scored: what `select` ranks, once per metric."""
+    """Every candidate of a problem scored: what `select` ranks, once per metric. `least` [P, K] is each (handover
+    pose, human grasp)'s least handover cost (inf where it has no configuration)."""
 
     grasps: Grasps
     poses: torch.Tensor
     goals: GoalSolutions | None
     metrics: CandidateMetrics
+    least: torch.Tensor
     timings: dict[str, float]
 
     @property
@@ -144,9 +149,9 @@ def search(problem: Problem, region: HandoverRegion, deadline: float | None = No
     goals = solve_goals(problem, grasps.human, deadline)
     timings["goal_ik"] = time.perf_counter() - mark
     mark = time.perf_counter()
-    metrics = score_candidates(problem, grasps, poses, goals, deadline)
+    metrics, least = score_candidates(problem, grasps, poses, goals, deadline)
     timings["score"] = time.perf_counter() - mark
-    return Search(grasps, poses, goals, metrics, timings)
+    return Search(grasps, poses, goals, metrics, least, timings)
 
 
 @dataclass
@@ -173,85 +178,118 @@ class Selection:
     timings: dict[str, float]
 
 
+@dataclass
+class _Found:
+    """The candidates re-scored so far: flat indices, PR2 configurations and scores (lower is better), and how
+    many candidates were checked and how many the PR2 reaches only too close to the person's body."""
+
+    indices: list[torch.Tensor] = field(default_factory=list)
+    q: list[torch.Tensor] = field(default_factory=list)
+    score: list[torch.Tensor] = field(default_factory=list)
+    count: int = 0
+    checked: int = 0
+    blocked: int = 0
+
+    def settled(self, top_k: int, bound: float) -> bool:
+        """Whether `top_k` were found and the `top_k`-th ranks at least as well as `bound`."""
+        return self.count >= top_k and float(torch.cat(self.score).sort().values[top_k - 1]) <= bound
+
+    def best(self, top_k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The best `top_k`'s flat indices and PR2 configurations (ties in the order they were found)."""
+        if not self.count:
+            return torch.zeros(0, dtype=torch.long), torch.zeros(0, 7, dtype=torch.float64)
+        order = torch.cat(self.score).sort(stable=True).indices[:top_k]
+        return torch.cat(self.indices)[order], torch.cat(self.q)[order]
+
+
+def _walk(
+    problem: Problem,
+    scored: Search,
+    metric: str,
+    top_k: int,
+    order: torch.Tensor,
+    bound: torch.Tensor | None,
+    found: _Found,
+    deadline: float | None,
+    group_size: int,
+) -> None:
+    """Check candidates `order` (flat indices p * R + r) in batches down it, until `top_k` found rank at least as
+    well as the next one's `bound` (lower is better; None: until `top_k` are found): the PR2's reach, and with
+    `body_clearance` set, each reached candidate re-scored without the person's configurations near the PR2
+    (`group_size` at a time, best first; a candidate left with none drops out)."""
+    grasps, poses = scored.grasps, scored.poses
+    R = len(grasps.robot)
+    sign = -1.0 if metric == "feasibility" else 1.0
+    score = getattr(scored.metrics, metric).flatten()
+    for start in range(0, order.shape[0], REACH_BATCH):
+        _check(deadline, "checking the PR2's reach")
+        batch = order[start : start + REACH_BATCH]
+        p, r = batch // R, batch % R
+        ok, q, hit_body = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
+        found.blocked += int(hit_body.sum())
+        hits = ok.nonzero().squeeze(-1)
+        unmasked = problem.body_clearance is None
+        for group in [hits[: top_k - found.count]] if unmasked else hits.split(group_size):
+            if not group.numel():
+                continue
+            if unmasked:
+                keep, value = torch.ones_like(group, dtype=torch.bool), sign * score[batch[group]]
+            else:
+                free = grasps.free[:, r[group]].T
+                masked = masked_metrics(
+                    problem, grasps.human.object_T_grasp, free, scored.goals, poses[p[group]], q[group]
+                )
+                keep, value = masked.available[:, 0], sign * getattr(masked, metric)[:, 0]
+            found.indices.append(batch[group][keep])
+            found.q.append(q[group][keep])
+            found.score.append(value[keep])
+            found.count += int(keep.sum())
+            following = start + int(group[-1]) + 1
+            upcoming = float(bound[following]) if bound is not None and following < order.shape[0] else torch.inf
+            if found.settled(top_k, upcoming):
+                found.checked += following - start
+                return
+        found.checked += batch.shape[0]
+
+
 def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: float | None = None) -> Selection:
     """Rank the scored candidates by `metric`; the best `top_k` that the PR2 reaches, in full detail.
 
-    With `body_clearance` set, the candidates are taken down the ranking in batches: the PR2's configuration must
-    be clear of the person's body (`reach`), and each reached candidate is re-scored without the person's
-    configurations that come closer than the clearance to the PR2 at that configuration (`masked_metrics`; a
-    candidate left with none drops out). The re-scored candidates are ranked among themselves, and the search
-    stops once `top_k` of them rank at least as well as the next candidate's unmasked score. For feasibility this
-    is exact (removing configurations only lowers it, so the unmasked score bounds the masked one: no candidate
-    further down can overtake). For the cost metrics it is not: removing configurations may lower a candidate's
-    expected or average cost as well as raise it, so a candidate further down could rank better once masked; the
-    plans returned are then the best among the candidates checked, which include every candidate ranked above
-    them before masking.
+    Without `body_clearance`, the first `top_k` down the ranking that the PR2 reaches. With it, a candidate's
+    metrics depend on the PR2's configuration there (`reach` keeps those clear of the person's body, and the
+    person's configurations closer than the clearance to the PR2 leave Q), and the search is exact by bounds
+    (`service.core.masking`): the candidates are re-scored down the unmasked ranking, for feasibility until the
+    `top_k`-th found is at least the next one's unmasked feasibility (its bound). For the cost metrics, once
+    `top_k` are found, every candidate whose cost bound is below the `top_k`-th found cost is checked too, in the
+    order of the bounds, until the `top_k`-th found is at most the next bound.
     """
     grasps, poses = scored.grasps, scored.poses
     timings = dict(scored.timings)
     mark = time.perf_counter()
     R = len(grasps.robot)
-    score = getattr(scored.metrics, metric).flatten() * (-1.0 if metric == "feasibility" else 1.0)
-    chosen: list[torch.Tensor] = []
-    chosen_q: list[torch.Tensor] = []
-    chosen_score: list[torch.Tensor] = []
-    found = checked = blocked = 0
-    settled = False
-    batches = ranking(scored.metrics, metric).split(REACH_BATCH)
-    for n, batch in enumerate(batches):
-        _check(deadline, "checking the PR2's reach")
-        p, r = batch // R, batch % R
-        ok, q, hit_body = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
-        blocked += int(hit_body.sum())
-        hits = ok.nonzero().squeeze(-1)
-        if problem.body_clearance is None:
-            hits = hits[: top_k - found]
-            chosen.append(batch[hits])
-            chosen_q.append(q[hits])
-            found += hits.shape[0]
-            if found == top_k:
-                checked += int(hits[-1]) + 1
-                break
-            checked += batch.shape[0]
-            continue
-        following = batch.shape[0]
-        groups = hits.split(top_k) if hits.numel() else []  # re-scored a few at a time, best first
-        for group in groups:
-            masked = masked_metrics(
-                problem,
-                grasps.human.object_T_grasp,
-                grasps.free[:, r[group]].T,
-                scored.goals.costs if scored.goals is not None else None,
-                poses[p[group]],
-                q[group],
-            )
-            keep = masked.available[:, 0]
-            value = getattr(masked, metric)[:, 0] * (-1.0 if metric == "feasibility" else 1.0)
-            chosen.append(batch[group][keep])
-            chosen_q.append(q[group][keep])
-            chosen_score.append(value[keep])
-            found += int(keep.sum())
-            following = int(group[-1]) + 1  # the next candidate down the unmasked ranking
-            upcoming = batch[following] if following < batch.shape[0] else None
-            if upcoming is None and n + 1 < len(batches):
-                upcoming = batches[n + 1][0]
-            if found >= top_k:
-                kth = torch.cat(chosen_score).sort().values[top_k - 1]
-                if upcoming is None or kth <= score[upcoming]:
-                    settled = True
-                    break
-        checked += following if settled else batch.shape[0]
-        if settled:
-            break
+    order = ranking(scored.metrics, metric)
+    found = _Found()
+    if metric == "feasibility" and problem.body_clearance is not None:
+        bound = -scored.metrics.feasibility.flatten()[order]
+        _walk(problem, scored, metric, top_k, order, bound, found, deadline, top_k)
+    else:
+        _walk(problem, scored, metric, top_k, order, None, found, deadline, top_k)
+    if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
+        kth = float(torch.cat(found.score).sort().values[top_k - 1])
+        goals = scored.goals.costs if scored.goals is not None else None
+        pool, pool_bound = cost_bounds(scored.least, grasps.free, goals, metric, kth)
+        seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
+        seen[order[: found.checked]] = True
+        unseen = ~seen[pool]
+        pool, pool_bound = pool[unseen], pool_bound[unseen]
+        by_bound = pool_bound.sort(stable=True).indices
+        _walk(problem, scored, metric, top_k, pool[by_bound], pool_bound[by_bound], found, deadline, REACH_BATCH)
+    blocked, checked = found.blocked, found.checked
     timings["reach"] = time.perf_counter() - mark
 
     mark = time.perf_counter()
     ranked = []
-    indices = torch.cat(chosen) if chosen else torch.zeros(0, dtype=torch.long)
-    configurations = torch.cat(chosen_q) if chosen_q else torch.zeros(0, 7, dtype=torch.float64)
-    if chosen_score:  # the re-scored candidates in their own order (ties in the unmasked ranking's)
-        order = torch.cat(chosen_score).sort(stable=True).indices[:top_k]
-        indices, configurations = indices[order], configurations[order]
+    indices, configurations = found.best(top_k)
     for index, robot_q in zip(indices.tolist(), configurations, strict=True):
         _check(deadline, "describing the plans")
         p, r = divmod(index, R)

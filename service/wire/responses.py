@@ -134,7 +134,13 @@ class PlanResponse(Strict):
     candidates: Annotated[int, Field(description="Robot grasps x handover poses scored.")]
     available_candidates: Annotated[int, Field(description="Candidates leaving the person a configuration.")]
     checked_for_reach: Annotated[int, Field(description="Candidates whose PR2 reach was checked.")]
-    skipped_unreachable: Annotated[int, Field(description="Better-ranked candidates the PR2 cannot reach.")]
+    skipped_unreachable: Annotated[
+        int,
+        Field(
+            description="Candidates checked that are not plans: out of the PR2's reach, or, with body_clearance, "
+            "reached only too close to the person or worse once re-scored."
+        ),
+    ]
     reason: Annotated[Optional[str], Field(description="Why there are no plans, if none.")] = None
     timings_s: Annotated[Dict[str, float], Field(description="Seconds per phase, and total.")]
 

@@ -12,12 +12,13 @@ import torch
 
 from service.core.collision import (
     HAND_GRIPPER_LINKS,
-    masked_metrics,
     person_arm,
     person_body,
     person_clear,
     robot_links,
 )
+from service.core.masking import cost_bounds, masked_metrics
+from service.core.metrics import METRICS
 from service.core.planner import plan, reach, search, select
 from service.core.problem import solve_person
 from service.runtime.problems import build_problem, region
@@ -128,7 +129,7 @@ def test_person_configurations_through_the_pr2_forearm_leave_q_and_the_metrics_f
         there,
         scored.grasps.human.object_T_grasp,
         scored.grasps.free[:, r][None],
-        scored.goals.costs,
+        scored.goals,
         scored.poses[p][None],
         best.robot_q[None],
     )
@@ -163,18 +164,38 @@ def test_the_closest_pair_of_a_plan_is_coals():
         assert closest.distance >= problem.body_clearance
 
 
-def test_the_lazy_ranking_by_feasibility_is_the_ranking_of_the_masked_scores():
-    request = PlanRequest.model_validate(SMALL | {"object": "mug"})
+@pytest.mark.parametrize(
+    ("name", "goal", "transfer_weight"),
+    [("mug", None, 0.0), ("glass", "rack_front_upside_down", 0.0), ("mug", "shelf_right_upright", 1.0)],
+)
+def test_the_search_under_the_body_checks_returns_the_best_masked_candidates_under_every_metric(
+    name, goal, transfer_weight
+):
+    """Every candidate re-scored (the PR2's configuration clear of the body, the person's clear of the PR2): the
+    plans are the best masked candidates, and no masked cost is below its candidate's bound. The glass at
+    rack_front_upside_down is where a search stopping on the unmasked costs returned a worse plan."""
+    goals = [goal] if goal else []
+    fields = {"object": name, "goals": goals, "transfer_weight": transfer_weight}
+    request = PlanRequest.model_validate(SMALL | fields)
     problem = build_problem(request)
     scored = search(problem, region(request.region))
-    top = select(problem, scored, "feasibility", 3).ranked
-    # Every candidate re-scored: the PR2's configuration clear of the body, the person's clear of the PR2.
     R = len(scored.grasps.robot)
     everything = torch.arange(scored.poses.shape[0] * R)
     p, r = everything // R, everything % R
     ok, q, _ = reach(problem, scored.poses[p] @ scored.grasps.robot.object_T_grasp[r])
-    masked = masked_metrics(
-        problem, scored.grasps.human.object_T_grasp, scored.grasps.free[:, r[ok]].T, None, scored.poses[p[ok]], q[ok]
-    )
-    best = masked.feasibility[:, 0][masked.available[:, 0]].sort(descending=True).values[:3]
-    assert [float(t.detail.metrics.feasibility[0, 0]) for t in top] == best.tolist()
+    free = scored.grasps.free[:, r[ok]].T
+    masked = masked_metrics(problem, scored.grasps.human.object_T_grasp, free, scored.goals, scored.poses[p[ok]], q[ok])
+    kept = masked.available[:, 0]
+    for metric in METRICS:
+        top = select(problem, scored, metric, 3).ranked
+        values = getattr(masked, metric)[:, 0][kept]
+        best = values.sort(descending=metric == "feasibility").values[:3]
+        got = [float(getattr(t.detail.metrics, metric)[0, 0]) for t in top]
+        # The IK runs in float32: a candidate's solutions differ in the last bits with the batch it is solved in.
+        assert got == pytest.approx(best.tolist(), rel=1e-6, abs=0.0), metric
+        if metric != "feasibility":
+            goal_costs = scored.goals.costs if scored.goals is not None else None
+            candidates, bound = cost_bounds(scored.least, scored.grasps.free, goal_costs, metric, torch.inf)
+            at = torch.full((len(everything),), torch.inf, dtype=torch.float64)
+            at[candidates] = bound
+            assert bool((values >= at[ok][kept] - 1e-12).all()), metric

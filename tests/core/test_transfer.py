@@ -76,8 +76,8 @@ def test_the_expected_cost_adds_the_weighted_brute_force_expected_transfer(small
     reaches = goals.costs.count > 0
     assert bool(reaches.any()) and not bool(reaches.all())
     best = float(goals.costs.expected[reaches].min())
-    with_transfer = score_candidates(problem, grasps, poses, goals)
-    without = score_candidates(base, grasps, poses, solve_goals(base, grasps.human))
+    with_transfer, _ = score_candidates(problem, grasps, poses, goals)
+    without, _ = score_candidates(base, grasps, poses, solve_goals(base, grasps.human))
     goal_q, goal_p = goal_distribution(goals, problem.rationality)
     hand = solve_person(problem, poses, grasps.human.object_T_grasp)
     cost = problem.cost
@@ -115,8 +115,10 @@ def test_a_regrasp_costs_the_best_grasp_at_the_goal_plus_the_penalty():
         count=torch.tensor([3.0, 0.0, 5.0], dtype=DTYPE),
         expected=torch.tensor([4.0, 20.0, 2.5], dtype=DTYPE),
         average=torch.tensor([5.0, 20.0, 3.0], dtype=DTYPE),
+        least=torch.tensor([1.0, 20.0, 2.0], dtype=DTYPE),
     )
     got = regrasp_at_best(costs, 10.0)
     torch.testing.assert_close(got.expected, torch.tensor([4.0, 12.5, 2.5], dtype=DTYPE))
     torch.testing.assert_close(got.average, torch.tensor([5.0, 13.0, 3.0], dtype=DTYPE))
+    torch.testing.assert_close(got.least, torch.tensor([1.0, 13.0, 2.0], dtype=DTYPE))
     torch.testing.assert_close(got.count, costs.count)

@@ -43,13 +43,11 @@ def test_same_request_and_seed_give_the_same_ranked_answer():
 
 @pytest.mark.parametrize("name", ["glass", "mug", "pitcher", "plate"])
 def test_expected_cost_plan_is_never_worse_than_the_baselines_plans_on_any_goal(name):
-    """On the scored ranking, without the body checks: with them, the cost metrics' lazy re-ranking of masked
-    candidates is not exact (docs/safety.md), and it does miss better plans (the glass, rack_front_upside_down)."""
     assert name in builtin_names()
     for goal in [g.name for g in builtin_object(name).goals]:
         totals = {}
         for metric in ("expected", "average", "feasibility"):
-            request = small_request(object=name, goals=[goal], metric=metric, top_k=1, body_clearance=None)
+            request = small_request(object=name, goals=[goal], metric=metric, top_k=1)
             response = run_plan(request)
             assert response.plans, f"{name}/{goal}/{metric}: {response.reason}"
             totals[metric] = response.plans[0].expected_total_cost
