@@ -102,9 +102,9 @@ def arm_clear(
     checked = _checked_pairs(arm, robot)
     clear = torch.zeros(arm_at.shape[0], dtype=torch.bool)
     for pairs in torch.arange(arm_at.shape[0]).split(CONFIGURATIONS_PER_CHUNK):
-        arm_part = tuple(x[arm_at[pairs]] for x in arm_segments)
-        robot_part = tuple(x[robot_at[pairs]] for x in robot_segments)
-        gap = least_gap(arm, arm_part, robot, robot_part, problem.body_clearance, checked)  # type: ignore[arg-type]
+        arm_part = (arm_segments[0][arm_at[pairs]], arm_segments[1][arm_at[pairs]])
+        robot_part = (robot_segments[0][robot_at[pairs]], robot_segments[1][robot_at[pairs]])
+        gap = least_gap(arm, arm_part, robot, robot_part, problem.body_clearance, checked)
         clear[pairs] = gap >= problem.body_clearance
     return clear
 
