@@ -58,7 +58,7 @@ def main() -> None:
             selects[name].append(time.perf_counter() - start)
     arm = arm_model(pr2_urdf(on.robot))
     first = run_plan(on).plans[0]
-    trajectory = prepare(arm, first, JointState(name=list(arm.joint_names), position=REST))[0].message
+    trajectory = prepare(arm, first, JointState(name=list(arm.joint_names), position=REST)).publications[0].message
     assert isinstance(trajectory, JointTrajectory)
     executor = []
     for _ in range(args.runs):

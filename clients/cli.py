@@ -124,10 +124,9 @@ def plan(
         current_state,
         prepare,
         publish,
-        trajectory_clearance,
         write_payloads,
     )
-    from clients.messages import JointState, JointTrajectory
+    from clients.messages import JointState
     from clients.urdf import UrdfError
     from clients.zenoh import NoPlannerError, PlannerTimeoutError, ServiceError
     from service.wire.fields import plan_request
@@ -163,15 +162,12 @@ def plan(
         problems = [] if response.plans else [response.reason or "no plan"]
         for candidate in response.plans:
             try:
-                publications = prepare(arm, candidate, state, motion, keys)
+                prepared = prepare(arm, candidate, state, motion, keys)
             except ExecutionError as error:
                 problems.append(f"plan {candidate.rank}: {error}")
                 continue
+            publications, closest = prepared.publications, prepared.closest
             arrival = publications[-1].after_s - motion.release_delay_s
-            message = publications[0].message
-            closest = (
-                trajectory_clearance(arm, candidate, message, motion) if isinstance(message, JointTrajectory) else None
-            )
             nearest = (
                 f" (closest to the person {closest.distance:.3f} m: {closest.robot_link} and {closest.person_link}"
                 f" at {closest.time_s:.1f} s)"

@@ -117,6 +117,15 @@ class Publication(Strict):
     message: Union[PoseStamped, JointTrajectory, Pr2GripperCommand]
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """A plan made executable: its publications (the arm's trajectory, the handover pose, the gripper's opening,
+    in this order) and the closest robot-person pair along the trajectory (None where no clearance is set)."""
+
+    publications: List[Publication]
+    closest: Optional[Closest]
+
+
 def arm_model(urdf: Union[str, bytes]) -> Chain:
     """The right arm's model from the PR2's URDF text: its chain `torso_lift_link` -> `r_gripper_tool_frame`
     (`clients.urdf.UrdfError` naming the problem if the URDF has none or one the reader cannot use)."""
@@ -262,11 +271,10 @@ def trajectory_clearance(arm: Chain, plan: Plan, arm_trajectory: JointTrajectory
     return overall
 
 
-def prepare(
-    arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()
-) -> List[Publication]:
+def prepare(arm: Chain, plan: Plan, current: JointState, motion: Motion = Motion(), keys: Keys = Keys()) -> Prepared:
     """The trajectory of `arm` (`arm_model` of the PR2's URDF) from the `current` joint state to the plan's
-    configuration, the handover pose (the tool's, in `world`) and the gripper's opening, in this order."""
+    configuration, the handover pose (the tool's, in `world`) and the gripper's opening, and the trajectory's
+    closest pair to the person (ExecutionError if it comes closer than the clearance)."""
     if plan.robot_q is None:
         raise ExecutionError("the plan has no PR2 configuration (the PR2 does not reach it)")
     goal = check_configuration(arm, plan.robot_joint_names, plan.robot_q, "the plan")
@@ -288,11 +296,12 @@ def prepare(
         )
     release_after = arm_trajectory.points[-1].time_from_start.to_seconds() + motion.release_delay_s
     pose = PoseStamped(header=Header(frame_id="world"), pose=plan.world_T_tool)
-    return [
+    publications = [
         Publication(key=keys.arm, after_s=0.0, message=arm_trajectory),
         Publication(key=keys.pose, after_s=0.0, message=pose),
         Publication(key=keys.gripper, after_s=release_after, message=OPEN),
     ]
+    return Prepared(publications, closest)
 
 
 class Malformed:

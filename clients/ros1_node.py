@@ -160,15 +160,21 @@ class Node:
         problems = [] if response.plans else [response.reason or "no plan"]
         for candidate in response.plans:
             try:
-                arm_command, pose, gripper = prepare(arm, candidate, state, self.motion, Keys())
+                prepared = prepare(arm, candidate, state, self.motion, Keys())
             except ExecutionError as error:
                 problems.append(f"plan {candidate.rank}: {error}")
                 continue
+            arm_command, pose, gripper = prepared.publications
             for name, publication in (("pose", pose), ("arm", arm_command)):
                 message = self.types[name]().deserialize(ros.encode("ros1", publication.message))
                 self.publishers[name].publish(message)
             arrival = gripper.after_s - self.motion.release_delay_s
-            self.report(event="moving", plan=candidate.rank, arrival_s=arrival)
+            closest = prepared.closest  # the trajectory's closest pair to the person, where a clearance is set
+            nearest: Dict[str, Any] = {}
+            if closest is not None:
+                pair = [closest.robot_link, closest.person_link]
+                nearest = {"closest_m": closest.distance, "closest_pair": pair, "closest_at_s": closest.time_s}
+            self.report(event="moving", plan=candidate.rank, arrival_s=arrival, **nearest)
             time.sleep(arrival)
             if self._wait_for_pull():
                 self.publishers["gripper"].publish(

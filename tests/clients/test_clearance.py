@@ -51,10 +51,12 @@ def test_link_poses_are_the_forward_kinematics_of_each_link():
 
 def test_the_trajectory_is_checked_and_its_closest_pair_is_the_planners_at_the_handover(plan):
     assert plan.body_clearance == 0.03 and plan.closest is not None and plan.person_capsules
-    arm_trajectory = prepare(ARM, plan, STATE)[0].message
+    prepared = prepare(ARM, plan, STATE)
+    arm_trajectory = prepared.publications[0].message
     assert isinstance(arm_trajectory, JointTrajectory)
     closest = trajectory_clearance(ARM, plan, arm_trajectory, Motion())
     assert closest is not None and closest.distance >= 0.03
+    assert prepared.closest == closest  # what the executor reports along with its publications
     goal = check_configuration(ARM, plan.robot_joint_names, plan.robot_q or [], "plan")
     at_handover = closest_at(plan, goal)
     assert at_handover.robot_link == plan.closest.robot_link and at_handover.person_link == plan.closest.person_link
@@ -72,7 +74,7 @@ def closest_at(plan: Plan, q: np.ndarray) -> Closest:
 
 
 def test_a_trajectory_that_sweeps_through_the_person_is_refused_naming_the_pair_and_the_time(plan):
-    arm_trajectory = prepare(ARM, plan, STATE)[0].message
+    arm_trajectory = prepare(ARM, plan, STATE).publications[0].message
     assert isinstance(arm_trajectory, JointTrajectory)
     times, q = samples(arm_trajectory, 0.02)
     # The person's torso (a capsule of the plan's) moved to where the gripper is halfway along the trajectory.
@@ -92,7 +94,7 @@ def test_a_trajectory_that_sweeps_through_the_person_is_refused_naming_the_pair_
 
 
 def test_what_cannot_be_checked_is_refused_and_no_clearance_checks_nothing(plan):
-    arm_trajectory = prepare(ARM, plan, STATE)[0].message
+    arm_trajectory = prepare(ARM, plan, STATE).publications[0].message
     assert isinstance(arm_trajectory, JointTrajectory)
     bare = plan.model_copy(update={"person_capsules": []})
     with pytest.raises(ExecutionError, match="no capsules of the person"):

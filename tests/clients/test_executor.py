@@ -37,8 +37,8 @@ def within_limits(q: np.ndarray) -> bool:
     return bool(((q >= LOWER) & (q <= UPPER)).all())
 
 
-def arm(publications: list[executor.Publication]) -> JointTrajectory:
-    message = publications[0].message
+def arm(prepared: executor.Prepared) -> JointTrajectory:
+    message = prepared.publications[0].message
     assert isinstance(message, JointTrajectory)
     return message
 
@@ -99,8 +99,9 @@ def test_the_limits_and_velocity_limits_are_the_urdfs(plan):
 
 
 def test_the_trajectory_goes_from_the_current_state_through_the_pre_handover_pose_to_the_plan(plan):
-    publications = prepare(ARM, plan, STATE)
-    trajectory = arm(publications)
+    prepared = prepare(ARM, plan, STATE)
+    publications = prepared.publications
+    trajectory = arm(prepared)
     assert trajectory.joint_names == list(JOINT_NAMES)
     positions = np.array([p.positions for p in trajectory.points])
     velocities = np.array([p.velocities for p in trajectory.points])

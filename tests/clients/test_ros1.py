@@ -93,6 +93,8 @@ def test_the_node_sends_the_trajectory_and_opens_the_gripper_only_on_the_pull(
         "the gripper opened before the pull"
     )
     assert events[-2:] == ["moving", "released"]
+    moving = seen["status"][-2]  # the trajectory's closest pair to the person, at the plan's 3 cm clearance
+    assert moving["closest_m"] >= 0.03 and len(moving["closest_pair"]) == 2 and moving["closest_at_s"] >= 0.0
 
 
 def test_malformed_joint_states_are_reported_once_and_without_a_pull_the_gripper_stays_closed(ros_env, shared_planner):
