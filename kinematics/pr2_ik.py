@@ -152,7 +152,7 @@ def _refine(
     arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, low: torch.Tensor, high: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Golden-section search of roll in [low, high] [B] for the least violation of either branch: the best
-    solution seen q [B, 7] and its violation [B]."""
+    solution seen q [B, 7] and its violation [B]; it stops early once every target's best violation is 0."""
 
     def evaluate(roll: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         q, violation = _branches(arm, d, rotation, roll[:, None])
@@ -164,6 +164,8 @@ def _refine(
     first = f_left <= f_right
     best_q, best_f = torch.where(first[:, None], q_left, q_right), torch.minimum(f_left, f_right)
     for _ in range(REFINE_ITERATIONS):
+        if not bool(best_f.any()):  # every target within its limits: violation >= 0, so no step can change best_q
+            break
         keep = f_left <= f_right  # the least violation is in [low, right]: drop (right, high], else [low, left)
         low, high = torch.where(keep, low, left), torch.where(keep, right, high)
         new = torch.where(keep, high - _GOLDEN * (high - low), low + _GOLDEN * (high - low))
