@@ -13,8 +13,9 @@ from typing import Any
 EPSILON = 1e-12  # squared lengths (m^2) below this are points; parallel segments below this of a e - b^2
 
 
-def segment_distance(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Any:
-    """The distance [...] between segments p1-q1 and p2-q2 (points [..., 3], broadcast together)."""
+def _parameters(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """Where segments p1-q1 and p2-q2 come closest: s and t [...] along each (0 at p, 1 at q), with d1 = q1 - p1,
+    d2 = q2 - p2 and r = p1 - p2 [..., 3]."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e = (d1 * d1).sum(-1), (d2 * d2).sum(-1)
     b, c, f = (d1 * d2).sum(-1), (d1 * r).sum(-1), (d2 * r).sum(-1)
@@ -31,8 +32,21 @@ def segment_distance(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Any:
     # A point against a segment, or two points.
     s = xp.where(point1, 0.0, xp.where(point2, xp.clip(-c / safe_a, 0.0, 1.0), s))
     t = xp.where(point2, 0.0, xp.where(point1, xp.clip(f / safe_e, 0.0, 1.0), t))
+    return s, t, d1, d2, r
+
+
+def segment_distance(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Any:
+    """The distance [...] between segments p1-q1 and p2-q2 (points [..., 3], broadcast together)."""
+    s, t, d1, d2, r = _parameters(p1, q1, p2, q2, xp)
     gap = r + s[..., None] * d1 - t[..., None] * d2
     return xp.sqrt((gap * gap).sum(-1))
+
+
+def closest_points(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> tuple[Any, Any]:
+    """The points [..., 3] of segments p1-q1 and p2-q2 (broadcast together) where they come closest, one on each
+    (of several such pairs, as for parallel segments, the one `segment_distance` measures)."""
+    s, t, d1, d2, _ = _parameters(p1, q1, p2, q2, xp)
+    return p1 + s[..., None] * d1, p2 + t[..., None] * d2
 
 
 def capsule_distance(start1: Any, end1: Any, radius1: Any, start2: Any, end2: Any, radius2: Any, xp: Any) -> Any:

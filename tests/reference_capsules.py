@@ -25,6 +25,15 @@ def coal_distance(start1, end1, radius1, start2, end2, radius2) -> float:
     return coal.distance(shape1, pose1, shape2, pose2, coal.DistanceRequest(), coal.DistanceResult())
 
 
+def coal_nearest_points(start1, end1, radius1, start2, end2, radius2) -> tuple[np.ndarray, np.ndarray]:
+    """The points of two capsules' surfaces where coal finds them closest."""
+    shape1, pose1 = _placed(np.asarray(start1, float), np.asarray(end1, float), float(radius1))
+    shape2, pose2 = _placed(np.asarray(start2, float), np.asarray(end2, float), float(radius2))
+    result = coal.DistanceResult()
+    coal.distance(shape1, pose1, shape2, pose2, coal.DistanceRequest(), result)
+    return np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+
 def least_gap(first: tuple[np.ndarray, np.ndarray, np.ndarray], second: tuple[np.ndarray, np.ndarray, np.ndarray]):
     """The least coal gap between any capsule of one set (starts [A, 3], ends [A, 3], radii [A]) and any of
     another, with the pair (i, j)."""

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from capsules.distance import capsule_distance, pairwise
+from capsules.distance import capsule_distance, closest_points, pairwise, segment_distance
 from capsules.shapes import bounding_capsules, without_contained
 from kinematics.urdf import capsule, rpy_matrix
-from tests.reference_capsules import coal_distance
+from tests.reference_capsules import coal_distance, coal_nearest_points
 
 
 def random_capsules(count: int, seed: int) -> list[np.ndarray]:
@@ -35,6 +35,26 @@ def test_capsule_distances_agree_with_coal_to_a_micrometre(xp):
     assert apart.sum() > 300 and (~apart).sum() > 20
     np.testing.assert_allclose(ours[apart], reference[apart], atol=1e-6)
     assert (ours[~apart] <= 1e-9).all()
+
+
+@pytest.mark.parametrize("xp", [np, torch], ids=["numpy", "torch"])
+def test_the_closest_points_lie_on_the_segments_at_their_distance_and_are_coals(xp):
+    p1, q1, r1, p2, q2, r2 = arrays = random_capsules(600, 3)
+    values = arrays if xp is np else [torch.tensor(a) for a in arrays]
+    on1, on2 = (np.asarray(points) for points in closest_points(values[0], values[1], values[3], values[4], xp))
+    np.testing.assert_allclose(np.linalg.norm(on1 - on2, axis=-1), segment_distance(p1, q1, p2, q2, np), atol=1e-12)
+    for on, start, end in ((on1, p1, q1), (on2, p2, q2)):  # on its segment: the segment's distance to it is 0
+        assert (segment_distance(on, on, start, end, np) < 1e-12).all()
+    # Where the closest points are unique (apart, not parallel), the surface points towards each other are coal's.
+    gap = np.asarray(capsule_distance(*values, xp))
+    unique = (gap > 1e-3) & ~np.isin(np.arange(600), np.arange(100, 150))
+    direction = (on2 - on1) / np.linalg.norm(on2 - on1, axis=-1, keepdims=True)
+    surface1, surface2 = on1 + r1[:, None] * direction, on2 - r2[:, None] * direction
+    for i in np.flatnonzero(unique):
+        reference1, reference2 = coal_nearest_points(*(a[i] for a in arrays))
+        np.testing.assert_allclose(surface1[i], reference1, atol=1e-6)
+        np.testing.assert_allclose(surface2[i], reference2, atol=1e-6)
+    assert unique.sum() > 300
 
 
 def test_pairwise_gaps_are_every_pair_of_the_two_sets():
