@@ -26,8 +26,10 @@ ALLOWED = {
     # Where a batch's and the studies' tasks run (local processes or Ray), and `handover batch` itself.
     "service.batch": {"service.errors", "service.runtime", "service.wire"},
     "service.studies": {"kinematics", "service.core", "service.runtime", "service.wire", "service.batch"},
-    # The viewer plans through the runtime or over HTTP (clients); only the CLI imports it, never the server.
+    # The viewer plans through the runtime or over HTTP (clients), and draws capsules (their closest points); only
+    # the CLI imports it, never the server.
     "service.viewer": {
+        "capsules",
         "kinematics",
         "service.errors",
         "service.core",

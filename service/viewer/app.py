@@ -37,7 +37,7 @@ def histogram_image(plan: Plan) -> np.ndarray:
 
 
 def plan_summary(response: PlanResponse, plan: Plan | None, grasp: int) -> str:
-    """Markdown: the plan's robot grasp, scores and the chosen human grasp."""
+    """Markdown: the plan's robot grasp, scores, the chosen human grasp and the closest robot-person pair."""
     if plan is None:
         return f"**No plan**: {response.reason or 'none found'}"
     choice = plan.grasp_distribution[grasp]
@@ -50,7 +50,17 @@ def plan_summary(response: PlanResponse, plan: Plan | None, grasp: int) -> str:
         f"Person's grasp {grasp + 1} of {len(plan.grasp_distribution)}: `{choice.grasp}` #{choice.grasp_index}, "
         f"P = {choice.probability:.2f}, {choice.configurations} configurations, expected cost "
         f"{choice.expected_handover_cost:.3f}{goal}{' (regrasp)' if choice.regrasp else ''}"
+        f"{closest_summary(plan)}"
     )
+
+
+def closest_summary(plan: Plan) -> str:
+    """Markdown: the plan's closest robot-person pair and its gap, with the body clearance; empty if none."""
+    if plan.closest is None:
+        return ""
+    pair = plan.closest
+    clearance = "" if plan.body_clearance is None else f" (body clearance {plan.body_clearance:g} m)"
+    return f"\n\nClosest to the person: `{pair.robot_link}` and `{pair.person_link}`, {pair.distance:.3f} m{clearance}"
 
 
 class Viewer:
@@ -84,9 +94,11 @@ class Viewer:
         self.rank = gui.add_slider("plan rank", min=1, max=max(base.top_k, 2), step=1, initial_value=1)
         self.grasp = gui.add_slider("person's grasp", min=1, max=2, step=1, initial_value=1)
         self.compare = gui.add_checkbox("compare the metrics", initial_value=False)
+        self.capsules = gui.add_checkbox("collision capsules", initial_value=True)
         self.summary = gui.add_markdown("")
         self.histogram = gui.add_image(np.full((260, 420, 3), 255, dtype=np.uint8), label="cost histogram")
         self.object.on_update(lambda _: self._reporting(self._object_changed))
+        self.capsules.on_update(lambda _: self._show_capsules())
         for control in (self.goal, self.metric, self.rank, self.grasp, self.compare):
             control.on_update(lambda _: self._reporting(self.refresh))
         try:
@@ -94,6 +106,12 @@ class Viewer:
         except BaseException:
             self.server.stop()
             raise
+
+    def _show_capsules(self) -> None:
+        """Show or hide the collision capsules of every drawing, as the checkbox says."""
+        with self.lock:
+            for drawing in (self.drawing, *self.comparison.values()):
+                drawing.capsules_visible = self.capsules.value
 
     def _reporting(self, update: Callable[[], None]) -> None:
         """Run a GUI update; a planning error shows in the panel instead of the plan."""
@@ -169,6 +187,7 @@ class Viewer:
                     )
                     for i, metric in enumerate(METRICS)
                 }
+                self._show_capsules()
             for metric, drawing in self.comparison.items():
                 drawing.visible = comparing
                 if comparing:

@@ -1,22 +1,41 @@
 """One plan drawn in viser's scene under a root node: the person (their URDF) in the configuration of a chosen
 grasp, the PR2 (its URDF) in the plan's configuration, the object at the handover and at the goal, the robot's
-grasp frame, and the person's available configurations coloured by probability."""
+grasp frame, the person's available configurations coloured by probability, and the collision capsules (the
+person's as the plan carries them, the PR2's at the plan's configuration, translucent) with the plan's closest
+robot-person pair as a line between their capsules and a label."""
 
 from __future__ import annotations
 
 import io
+from dataclasses import dataclass, fields
 
 import numpy as np
 import viser
 import yourdfpy
 from viser.extras import ViserUrdf
 
-from service.viewer.scene import Placement, arm_segments, placement, world_T_base, world_T_shoulder
+from service.viewer.scene import (
+    Capsules,
+    Placement,
+    arm_segments,
+    capsule_mesh,
+    closest_points_of,
+    person_capsules,
+    placement,
+    robot_capsules,
+    world_T_base,
+    world_T_shoulder,
+)
 from service.wire import Box, Configuration, Cylinder, PersonSpec, Plan, Pose, RobotSpec, Shape
 
 OBJECT_COLOUR = (230, 120, 20)
 GOAL_COLOUR = (120, 190, 120)
 GHOST_SKIN = (0.87, 0.72, 0.60, 0.35)
+PERSON_CAPSULE_COLOUR = (0, 175, 160)
+ROBOT_CAPSULE_COLOUR = (150, 90, 200)
+CAPSULE_OPACITY = 0.3
+CLOSEST_COLOUR = (220, 20, 60)
+LABEL_DROP = 0.06  # metres below the closest pair's line
 
 
 def load_urdf(text: str) -> yourdfpy.URDF:
@@ -27,6 +46,23 @@ def load_urdf(text: str) -> yourdfpy.URDF:
 def _place(handle: viser.SceneNodeHandle, where: Placement) -> None:
     handle.wxyz = where.wxyz
     handle.position = where.position
+
+
+@dataclass
+class CapsuleNodes:
+    """The capsule nodes of a plan drawn: the person's and the PR2's meshes, the closest pair's line and label."""
+
+    person: viser.MeshHandle | None = None
+    robot: viser.MeshHandle | None = None
+    closest: viser.LineSegmentsHandle | None = None
+    label: viser.LabelHandle | None = None
+
+    def remove(self) -> None:
+        for field in fields(self):
+            handle = getattr(self, field.name)
+            if handle is not None:
+                handle.remove()
+                setattr(self, field.name, None)
 
 
 class PlanDrawing:
@@ -46,6 +82,7 @@ class PlanDrawing:
         self.server = server
         self.root = root
         self.person_spec = person_spec
+        self.robot_spec = robot_spec
         scene = server.scene
         self.frame = scene.add_frame(root, show_axes=False, position=offset)
         self.person_frame = scene.add_frame(f"{root}/person", show_axes=False)
@@ -63,6 +100,8 @@ class PlanDrawing:
         self.goal = scene.add_frame(f"{root}/object_at_goal", show_axes=False, visible=False)
         self.robot_grasp = scene.add_frame(f"{root}/robot_grasp", axes_length=0.08, axes_radius=0.004)
         self.configurations: viser.LineSegmentsHandle | None = None
+        self.capsules = scene.add_frame(f"{root}/capsules", show_axes=False)
+        self.capsule_nodes = CapsuleNodes()
         self.shapes: list[viser.SceneNodeHandle] = []
         self.drawn_shapes: list[Shape] | None = None
         labels = [("person", "person", 0.45), ("robot", "PR2", 1.6)]
@@ -129,6 +168,48 @@ class PlanDrawing:
             self.configurations = self.server.scene.add_line_segments(
                 f"{self.root}/configurations", points, colours, thickness=0.006
             )
+        self._draw_capsules(plan)
+
+    def _draw_capsules(self, plan: Plan) -> None:
+        """The person's capsules, and at the plan's configuration the PR2's and the closest pair between them."""
+        nodes = self.capsule_nodes
+        nodes.remove()
+        person = person_capsules(plan)
+        if person.links:
+            nodes.person = self._add_capsules("person", person, PERSON_CAPSULE_COLOUR)
+        if plan.robot_q is None:
+            return
+        robot = robot_capsules(self.robot_spec, plan.robot_q)
+        nodes.robot = self._add_capsules("robot", robot, ROBOT_CAPSULE_COLOUR)
+        closest = closest_points_of(plan, robot, person) if person.links else None
+        if closest is not None:
+            scene, name = self.server.scene, f"{self.capsules.name}/closest"
+            ends = np.stack((closest.robot_point, closest.person_point))
+            nodes.closest = scene.add_line_segments(name, ends[None], CLOSEST_COLOUR, thickness=0.005)
+            pair = closest.pair
+            text = f"closest {pair.distance:.3f} m"
+            below = ends.mean(0) - (0.0, 0.0, LABEL_DROP)  # clear of the object's label above it
+            nodes.label = scene.add_label(f"{name}_label", text, position=below)
+
+    def _add_capsules(self, name: str, capsules: Capsules, colour: tuple[int, int, int]) -> viser.MeshHandle:
+        vertices, faces = capsule_mesh(capsules)
+        return self.server.scene.add_mesh_simple(
+            f"{self.capsules.name}/{name}",
+            vertices.reshape(-1, 3),
+            faces.reshape(-1, 3),
+            color=colour,
+            opacity=CAPSULE_OPACITY,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+
+    @property
+    def capsules_visible(self) -> bool:
+        return self.capsules.visible
+
+    @capsules_visible.setter
+    def capsules_visible(self, value: bool) -> None:
+        self.capsules.visible = value
 
     @property
     def visible(self) -> bool:

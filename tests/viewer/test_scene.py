@@ -8,7 +8,16 @@ import torch
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.poses import pose_to_matrix
 from service.runtime.problems import person
-from service.viewer.scene import LIKELY, UNLIKELY, arm_segments, person_choice, placement, probability_colours
+from service.viewer.scene import (
+    LIKELY,
+    UNLIKELY,
+    Capsules,
+    arm_segments,
+    capsule_mesh,
+    person_choice,
+    placement,
+    probability_colours,
+)
 from service.wire import EvaluateRequest, PersonSpec, PlanRequest, Pose
 from tests.live import TINY_PLAN
 
@@ -75,3 +84,54 @@ def test_a_wire_pose_is_placed_as_its_transform():
     where = placement(pose)
     assert where.position == (1, 2, 3) and where.wxyz == (0.8, 0, 0.6, 0)
     assert torch.allclose(pose_to_matrix(pose)[:3, 3], torch.tensor([1.0, 2.0, 3.0], dtype=torch.float64))
+
+
+def point_segment_distance(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """[..., V]: each point's distance to its segment (points [..., V, 3], segments [..., 3]), by projection."""
+    axis = (end - start)[..., None, :]
+    length2 = (axis * axis).sum(-1)
+    along = np.clip(((points - start[..., None, :]) * axis).sum(-1) / np.where(length2 > 0, length2, 1.0), 0, 1)
+    return np.linalg.norm(points - start[..., None, :] - along[..., None] * axis, axis=-1)
+
+
+def mesh_volumes(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """[C]: the signed volume of each capsule's closed mesh (positive where its faces turn outwards)."""
+    corners = vertices.reshape(-1, 3)[faces]  # [C, F, 3 corners, 3]
+    return np.einsum("cfd,cfd->cf", corners[..., 0, :], np.cross(corners[..., 1, :], corners[..., 2, :])).sum(-1) / 6
+
+
+# Points of a triangle by barycentric weights: its corners, edge midpoints, centroid and between.
+WEIGHTS = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1], [1, 0, 1], [1, 1, 1], [4, 1, 1]]) / 1.0
+WEIGHTS /= WEIGHTS.sum(1, keepdims=True)
+
+
+def assert_mesh_contains(vertices, faces, start, end, radius, atol: float) -> None:
+    """Each capsule's mesh (vertices [C, V, 3], faces [C, F, 3] into them flattened) just contains its capsule:
+    every vertex at one common multiple (1 to 1.05) of its radius from its segment, no point of a face nearer than
+    the radius, closed and facing outwards (a volume above the capsule's), and reaching past both ends."""
+    distance = point_segment_distance(vertices, start, end)
+    factor = float(np.median(distance / radius[:, None]))
+    assert 1.0 < factor < 1.05
+    np.testing.assert_allclose(distance, np.broadcast_to(factor * radius[:, None], distance.shape), atol=atol, rtol=0)
+    corners = vertices.reshape(-1, 3)[faces]  # [C, F, 3, 3]
+    on_faces = np.einsum("sk,cfkd->cfsd", WEIGHTS, corners).reshape(len(radius), -1, 3)
+    assert (point_segment_distance(on_faces, start, end) >= radius[:, None] - atol).all()
+    length = np.linalg.norm(end - start, axis=-1)
+    ratio = mesh_volumes(vertices, faces) / (np.pi * radius**2 * length + 4 / 3 * np.pi * radius**3)
+    assert ((ratio > 1.0) & (ratio < factor**3)).all(), ratio
+    axis = np.where(length[:, None] > 0, (end - start) / np.maximum(length, 1e-12)[:, None], (0.0, 0.0, 1.0))
+    along = ((vertices - start[:, None]) * axis[:, None]).sum(-1)  # the poles: the extremes along the axis
+    np.testing.assert_allclose(along.max(1), length + factor * radius, atol=atol, rtol=0)
+    np.testing.assert_allclose(along.min(1), -factor * radius, atol=atol, rtol=0)
+
+
+def test_a_capsule_mesh_just_contains_its_capsule():
+    generator = np.random.default_rng(4)
+    start = generator.normal(size=(6, 3))
+    end = start + generator.normal(size=(6, 3)) * 0.3
+    end[0] = start[0]  # a sphere
+    end[1] = start[1] + (0.4, 0.0, 0.0)  # along x (another helper axis)
+    radius = generator.uniform(0.01, 0.2, 6)
+    vertices, faces = capsule_mesh(Capsules(tuple("abcdef"), start, end, radius))
+    assert vertices.shape[0] == faces.shape[0] == 6 and faces.max() == 6 * vertices.shape[1] - 1
+    assert_mesh_contains(vertices, faces, start, end, radius, atol=1e-12)
