@@ -155,3 +155,16 @@ def test_changing_the_plan_rank_in_the_browser_changes_the_robot_configuration(v
     after = screenshot(opened)
     assert np.abs(after - before).max(-1).__gt__(0.1).sum() > 100  # the robot moved on screen
     assert problems == []
+
+
+def test_unticking_the_capsules_in_the_browser_hides_them(viewer, page):
+    opened, problems = page
+    assert viewer.capsules.value and viewer.drawing.capsules_visible
+    before = screenshot(opened)
+    target = opened.get_by_text("collision capsules", exact=True).get_attribute("for")
+    opened.locator(f"[id='{target}']").click()
+    wait_for(lambda: not viewer.drawing.capsules_visible)
+    opened.wait_for_timeout(SETTLE_MS)
+    after = screenshot(opened)
+    assert np.abs(after - before).max(-1).__gt__(0.1).sum() > 1000  # the translucent shells are gone
+    assert problems == []
