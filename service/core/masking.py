@@ -58,8 +58,8 @@ def masked_metrics(
     poses, pose_of = torch.unique(world_T_object.flatten(1), dim=0, return_inverse=True)
     _, robot_segments = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
     parts = []
-    for rows in torch.arange(world_T_object.shape[0]).split(per_chunk(K * problem.solutions_per_target)):
-        # The IK and the arm's capsules once per pose, whatever the candidates sharing it.
+    by_pose = pose_of.argsort(stable=True)  # candidates of one pose together: its IK and arm capsules once
+    for rows in by_pose.split(per_chunk(K * problem.solutions_per_target)):
         at, inverse = torch.unique(pose_of[rows], return_inverse=True)
         solved = solve_person(problem, poses[at].view(-1, 4, 4), object_T_palm)  # [u, K, N]
         u, _, N = solved.valid.shape
@@ -74,7 +74,10 @@ def masked_metrics(
         solutions = Solutions(solved.q[inverse], solved.valid[inverse], solved.cost[inverse])  # [b, K, N]
         parts.append(solution_metrics(problem, solutions, clear.view(-1, K, N), goals)[1])
         del solved, solutions, arm_segments
-    return CandidateMetrics(*(torch.cat([getattr(part, f.name) for part in parts]) for f in fields(CandidateMetrics)))
+    back = by_pose.argsort()  # the candidates' own order
+    return CandidateMetrics(
+        *(torch.cat([getattr(part, f.name) for part in parts])[back] for f in fields(CandidateMetrics))
+    )
 
 
 def cost_bounds(

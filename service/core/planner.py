@@ -45,6 +45,9 @@ from service.core.scene import HandoverRegion
 from service.core.transfer import handover_transfer, with_transfer
 
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
+# Candidates per PR2 IK batch below a cost bound (`select`): there may be thousands, all to be checked, and the
+# closed form's refinement costs per step, not per pose (4,096 poses: 2.5 s in batches of 64, 0.6 s of 1,024).
+POOL_BATCH = 1024
 
 
 def _check(deadline: float | None, stage: str) -> None:
@@ -211,19 +214,20 @@ def _walk(
     bound: torch.Tensor | None,
     found: _Found,
     deadline: float | None,
+    batch_size: int,
     group_size: int,
 ) -> None:
-    """Check candidates `order` (flat indices p * R + r) in batches down it, until `top_k` found rank at least as
-    well as the next one's `bound` (lower is better; None: until `top_k` are found): the PR2's reach, and with
-    `body_clearance` set, each reached candidate re-scored without the person's configurations near the PR2
-    (`group_size` at a time, best first; a candidate left with none drops out)."""
+    """Check candidates `order` (flat indices p * R + r) in batches of `batch_size` down it, until `top_k` found
+    rank at least as well as the next one's `bound` (lower is better; None: until `top_k` are found): the PR2's
+    reach, and with `body_clearance` set, each reached candidate re-scored without the person's configurations
+    near the PR2 (`group_size` at a time, best first; a candidate left with none drops out)."""
     grasps, poses = scored.grasps, scored.poses
     R = len(grasps.robot)
     sign = -1.0 if metric == "feasibility" else 1.0
     score = getattr(scored.metrics, metric).flatten()
-    for start in range(0, order.shape[0], REACH_BATCH):
+    for start in range(0, order.shape[0], batch_size):
         _check(deadline, "checking the PR2's reach")
-        batch = order[start : start + REACH_BATCH]
+        batch = order[start : start + batch_size]
         p, r = batch // R, batch % R
         ok, q, hit_body = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
         found.blocked += int(hit_body.sum())
@@ -271,9 +275,9 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     found = _Found()
     if metric == "feasibility" and problem.body_clearance is not None:
         bound = -scored.metrics.feasibility.flatten()[order]
-        _walk(problem, scored, metric, top_k, order, bound, found, deadline, top_k)
+        _walk(problem, scored, metric, top_k, order, bound, found, deadline, REACH_BATCH, top_k)
     else:
-        _walk(problem, scored, metric, top_k, order, None, found, deadline, top_k)
+        _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k)
     if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
         kth = float(torch.cat(found.score).sort().values[top_k - 1])
         goals = scored.goals.costs if scored.goals is not None else None
@@ -283,7 +287,8 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         unseen = ~seen[pool]
         pool, pool_bound = pool[unseen], pool_bound[unseen]
         by_bound = pool_bound.sort(stable=True).indices
-        _walk(problem, scored, metric, top_k, pool[by_bound], pool_bound[by_bound], found, deadline, REACH_BATCH)
+        walk = pool[by_bound], pool_bound[by_bound]
+        _walk(problem, scored, metric, top_k, *walk, found, deadline, POOL_BATCH, REACH_BATCH)
     blocked, checked = found.blocked, found.checked
     timings["reach"] = time.perf_counter() - mark
 
