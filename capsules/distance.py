@@ -8,12 +8,12 @@ degenerate cases (a segment of zero length, parallel segments) handled in the sa
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Tuple
 
 EPSILON = 1e-12  # squared lengths (m^2) below this are points; parallel segments below this of a e - b^2
 
 
-def _parameters(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> tuple[Any, Any, Any, Any, Any]:
+def _parameters(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Tuple[Any, Any, Any, Any, Any]:
     """Where segments p1-q1 and p2-q2 come closest: s and t [...] along each (0 at p, 1 at q), with d1 = q1 - p1,
     d2 = q2 - p2 and r = p1 - p2 [..., 3]."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
@@ -42,7 +42,7 @@ def segment_distance(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Any:
     return xp.sqrt((gap * gap).sum(-1))
 
 
-def closest_points(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> tuple[Any, Any]:
+def closest_points(p1: Any, q1: Any, p2: Any, q2: Any, xp: Any) -> Tuple[Any, Any]:
     """The points [..., 3] of segments p1-q1 and p2-q2 (broadcast together) where they come closest, one on each
     (of several such pairs, as for parallel segments, the one `segment_distance` measures)."""
     s, t, d1, d2, _ = _parameters(p1, q1, p2, q2, xp)
