@@ -15,7 +15,7 @@ import yourdfpy
 from viser.extras import ViserUrdf
 
 from service.viewer.scene import (
-    Capsules,
+    CapsuleSet,
     Placement,
     arm_segments,
     capsule_mesh,
@@ -191,7 +191,7 @@ class PlanDrawing:
             below = ends.mean(0) - (0.0, 0.0, LABEL_DROP)  # clear of the object's label above it
             nodes.label = scene.add_label(f"{name}_label", text, position=below)
 
-    def _add_capsules(self, name: str, capsules: Capsules, colour: tuple[int, int, int]) -> viser.MeshHandle:
+    def _add_capsules(self, name: str, capsules: CapsuleSet, colour: tuple[int, int, int]) -> viser.MeshHandle:
         vertices, faces = capsule_mesh(capsules)
         return self.server.scene.add_mesh_simple(
             f"{self.capsules.name}/{name}",

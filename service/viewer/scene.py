@@ -13,6 +13,8 @@ import torch
 from pydantic import BaseModel
 
 from capsules.distance import closest_points, pairwise
+from clients.clearance import CapsuleSet
+from clients.clearance import person_capsules as plan_person_capsules
 from service.core.collision import robot_links
 from service.core.scene import Person
 from service.runtime.poses import matrix_to_pose
@@ -116,28 +118,16 @@ def person_choice(plan: Plan, evaluation: EvaluateResponse | None, index: int) -
     return PersonChoice(choice, choice.best_q, goal_q)
 
 
-@dataclass(frozen=True)
-class Capsules:
-    """Capsules in `world`: segments `start`, `end` [C, 3] and `radius` [C] (metres), the `links` they belong to."""
-
-    links: tuple[str, ...]
-    start: np.ndarray
-    end: np.ndarray
-    radius: np.ndarray
+def person_capsules(plan: Plan) -> CapsuleSet:
+    """The person's capsules in `world` as the plan carries them: the body, and the arm in the likeliest
+    configuration."""
+    return plan_person_capsules(plan.person_capsules)[0]
 
 
-def person_capsules(plan: Plan) -> Capsules:
-    """The person's capsules as the plan carries them: the body, and the arm in the likeliest configuration."""
-    ends = [[(c.start.x, c.start.y, c.start.z), (c.end.x, c.end.y, c.end.z)] for c in plan.person_capsules]
-    segments = np.array(ends, dtype=np.float64).reshape(-1, 2, 3)
-    radius = np.array([c.radius for c in plan.person_capsules], dtype=np.float64)
-    return Capsules(tuple(c.link for c in plan.person_capsules), segments[:, 0], segments[:, 1], radius)
-
-
-def robot_capsules(spec: RobotSpec, robot_q: list[float]) -> Capsules:
+def robot_capsules(spec: RobotSpec, robot_q: list[float]) -> CapsuleSet:
     """The PR2's capsules at robot_q, placed as the planner places them (`service.core.collision.robot_links`)."""
     capsules, (start, end) = robot_links(robot(spec), torch.tensor(robot_q, dtype=torch.float64))
-    return Capsules(capsules.links, start.numpy(), end.numpy(), capsules.radius.numpy())
+    return CapsuleSet(capsules.links, start.numpy(), end.numpy(), capsules.radius.numpy())
 
 
 @cache
@@ -178,7 +168,7 @@ def _capsule_template() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return directions / min(planes.min(), np.cos(np.pi / AROUND)), at_end, faces
 
 
-def capsule_mesh(capsules: Capsules) -> tuple[np.ndarray, np.ndarray]:
+def capsule_mesh(capsules: CapsuleSet) -> tuple[np.ndarray, np.ndarray]:
     """Triangle meshes of the capsules, each just containing its capsule (every vertex at the same multiple, a
     little over 1, of its capsule's radius from the segment, every face at least the radius from it): vertices
     [C, V, 3] and faces [C, F, 3] indexing the vertices flattened to [C * V, 3]."""
@@ -205,7 +195,7 @@ class ClosestPoints:
     person_point: np.ndarray
 
 
-def closest_points_of(plan: Plan, robot: Capsules, person: Capsules) -> ClosestPoints | None:
+def closest_points_of(plan: Plan, robot: CapsuleSet, person: CapsuleSet) -> ClosestPoints | None:
     """Where the plan's closest pair (its robot link's capsules against its person link's) come closest; None if
     the plan has no closest pair."""
     pair = plan.closest

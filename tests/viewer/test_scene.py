@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 import torch
 
+from clients.clearance import CapsuleSet
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.poses import pose_to_matrix
 from service.runtime.problems import person
 from service.viewer.scene import (
     LIKELY,
     UNLIKELY,
-    Capsules,
     arm_segments,
     capsule_mesh,
     person_choice,
@@ -132,6 +132,6 @@ def test_a_capsule_mesh_just_contains_its_capsule():
     end[0] = start[0]  # a sphere
     end[1] = start[1] + (0.4, 0.0, 0.0)  # along x (another helper axis)
     radius = generator.uniform(0.01, 0.2, 6)
-    vertices, faces = capsule_mesh(Capsules(tuple("abcdef"), start, end, radius))
+    vertices, faces = capsule_mesh(CapsuleSet(tuple("abcdef"), start, end, radius))
     assert vertices.shape[0] == faces.shape[0] == 6 and faces.max() == 6 * vertices.shape[1] - 1
     assert_mesh_contains(vertices, faces, start, end, radius, atol=1e-12)
