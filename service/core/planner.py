@@ -45,7 +45,7 @@ from service.core.scene import HandoverRegion
 from service.core.transfer import handover_transfer, with_transfer
 
 REACH_BATCH = 64  # candidates per PR2 IK batch down the ranking
-# Candidates per PR2 IK batch below a cost bound (`select`): there may be thousands, all to be checked, and the
+# The most candidates per PR2 IK batch below a cost bound (`select`): there may be thousands to check, and the
 # closed form's refinement costs per step, not per pose (4,096 poses: 2.5 s in batches of 64, 0.6 s of 1,024).
 POOL_BATCH = 1024
 
@@ -217,17 +217,19 @@ def _walk(
     batch_size: int,
     group_size: int,
 ) -> None:
-    """Check candidates `order` (flat indices p * R + r) in batches of `batch_size` down it, until `top_k` found
-    rank at least as well as the next one's `bound` (lower is better; None: until `top_k` are found): the PR2's
-    reach, and with `body_clearance` set, each reached candidate re-scored without the person's configurations
-    near the PR2 (`group_size` at a time, best first; a candidate left with none drops out)."""
+    """Check candidates `order` (flat indices p * R + r) in batches down it (`REACH_BATCH`, then four times as
+    many each time, up to `batch_size`), until `top_k` found rank at least as well as the next one's `bound` (lower
+    is better; None: until `top_k` are found): the PR2's reach, and with `body_clearance` set, each reached
+    candidate re-scored without the person's configurations near the PR2 (`group_size` at a time, best first; a
+    candidate left with none drops out)."""
     grasps, poses = scored.grasps, scored.poses
     R = len(grasps.robot)
     sign = -1.0 if metric == "feasibility" else 1.0
     score = getattr(scored.metrics, metric).flatten()
-    for start in range(0, order.shape[0], batch_size):
+    start, size = 0, REACH_BATCH
+    while start < order.shape[0]:
         _check(deadline, "checking the PR2's reach")
-        batch = order[start : start + batch_size]
+        batch = order[start : start + size]
         p, r = batch // R, batch % R
         ok, q, hit_body = reach(problem, poses[p] @ grasps.robot.object_T_grasp[r])
         found.blocked += int(hit_body.sum())
@@ -254,6 +256,7 @@ def _walk(
                 found.checked += following - start
                 return
         found.checked += batch.shape[0]
+        start, size = start + batch.shape[0], min(4 * size, batch_size)
 
 
 def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: float | None = None) -> Selection:
