@@ -208,11 +208,11 @@ class HumanArm(SerialArm):
         batch) and their solutions. Only wrists that pass `within_reach` are solved; chunks keep intermediates in
         cache (~1.3x faster)."""
         base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
-        wrist = base_T_hand[:, :3, :3], base_T_hand[:, :3, 3]
-        reachable = within_reach(*wrist, self.geometry).nonzero().squeeze(-1)
+        # Contiguous copies: torch's reductions over a strided [B, 3] (a column of [B, 4, 4]) run ~50x slower.
+        rotation, centre = base_T_hand[:, :3, :3].contiguous(), base_T_hand[:, :3, 3].contiguous()
+        reachable = within_reach(rotation, centre, self.geometry).nonzero().squeeze(-1)
         for index in reachable.split(IK_CHUNK):
-            chunk = base_T_hand[index]
-            found, part = solve(chunk[:, :3, :3], chunk[:, :3, 3], self.geometry, swivel_samples)
+            found, part = solve(rotation[index], centre[index], self.geometry, swivel_samples)
             yield index[found], part
 
     def swivel(self, q: torch.Tensor) -> torch.Tensor:
