@@ -145,36 +145,52 @@ _WRIST_ENTRIES = (((0, 1, -1.0), (1, 1, 1.0)), ((2, 1, 1.0), None), ((2, 0, -1.0
 
 
 def _limit_sinusoids(coefficients: torch.Tensor, entries: tuple, euler_limits: torch.Tensor) -> torch.Tensor:
-    """Coefficients [..., 6, 3] of `a sin psi + b cos psi + c` vanishing where an Euler angle meets a limit.
+    """Coefficients [B, 6, 3] of `a sin psi + b cos psi + c` vanishing where an Euler angle meets a limit.
 
-    `coefficients` [..., 3, 3, 3] holds (A, B, C) of the group's rotation; a limit `l` on `atan2(y, x)` gives
-    `x sin l - y cos l`, one on `asin(y)` gives `y - sin l`.
+    `coefficients` [B, 3, 3, 3] holds (A, B, C) of the group's rotation; a limit `l` on `atan2(y, x)` gives
+    `x sin l - y cos l`, one on `asin(y)` gives `y - sin l`. All six rows at once as `x wx + y wy - offset`
+    (x weighted 0 for an arcsine), the same products and sums as row by row.
     """
-    rows = []
+    y_index, x_index, y_weight, x_weight, offset = [], [], [], [], []
     for joint, (sine_entry, cosine_entry) in enumerate(entries):
         i, j, sign = sine_entry
-        y = sign * coefficients[..., i, j, :]
         for limit in euler_limits[joint].tolist():
+            y_index.append(3 * i + j)
             if cosine_entry is None:
-                offset = y.new_tensor([0.0, 0.0, math.sin(limit)])
-                rows.append(y - offset)
+                x_index.append(3 * i + j)
+                y_weight.append(sign)
+                x_weight.append(0.0)
+                offset.append(math.sin(limit))
             else:
                 k, col, sign_x = cosine_entry
-                x = sign_x * coefficients[..., k, col, :]
-                rows.append(x * math.sin(limit) - y * math.cos(limit))
-    return torch.stack(rows, -2)
+                x_index.append(3 * k + col)
+                y_weight.append(-sign * math.cos(limit))
+                x_weight.append(sign_x * math.sin(limit))
+                offset.append(0.0)
+    flat = coefficients.flatten(1, 2)  # [B, 9, 3]
+    weights = coefficients.new_tensor([y_weight, x_weight]).unsqueeze(-1)  # [2, 6, 1]
+    rows = flat[:, y_index] * weights[0] + flat[:, x_index] * weights[1]
+    rows[..., 2] -= coefficients.new_tensor(offset)
+    return rows
 
 
-def _sinusoid_roots(abc: torch.Tensor) -> torch.Tensor:
-    """Roots in [0, 2pi) [..., K, 2] of `a sin psi + b cos psi + c`; missing roots are reported as 0."""
+def _swivel_cuts(abc: torch.Tensor) -> torch.Tensor:
+    """0 and the roots in [0, 2pi) [B, 1 + 2K] of `a sin psi + b cos psi + c` (abc [B, K, 3]), in no particular
+    order; missing roots are reported as 0."""
     a, b, c = abc.unbind(-1)
+    K = a.shape[-1]
     amplitude = torch.hypot(a, b)
     ratio = -c / amplitude.clamp_min(torch.finfo(abc.dtype).tiny)
-    exists = (amplitude > 1e-12) & (ratio.abs() <= 1.0)
+    missing = ~((amplitude > 1e-12) & (ratio.abs() <= 1.0))
     base = torch.asin(ratio.clamp(-1.0, 1.0))
     phase = torch.atan2(b, a)
-    roots = torch.stack((base - phase, math.pi - base - phase), -1).remainder(TWO_PI)
-    return torch.where(exists.unsqueeze(-1), roots, torch.zeros_like(roots))
+    cuts = abc.new_zeros(a.shape[0], 1 + 2 * K)
+    torch.sub(base, phase, out=cuts[:, 1 : 1 + K])
+    torch.sub(math.pi - base, phase, out=cuts[:, 1 + K :])
+    roots = cuts[:, 1:]
+    roots.remainder_(TWO_PI)
+    roots.masked_fill_(missing.repeat(1, 2), 0.0)
+    return cuts
 
 
 def _rotation_coefficients(R_ref: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -215,31 +231,42 @@ def _middle_sine_intervals(low: float, high: float, flip: bool) -> list[tuple[fl
     return intervals
 
 
-def _group_feasible(values: torch.Tensor, euler_limits: torch.Tensor, flip: bool) -> torch.Tensor:
-    """Whether a joint group's Euler angles on one branch are within their limits, from the values [B, 6, P]
-    of its limit sinusoids (rows: angle 0 low, high, angle 1 low, high, angle 2 low, high).
+def _group_feasible(values: torch.Tensor, euler_limits: torch.Tensor, flips: list[bool]) -> list[torch.Tensor]:
+    """Whether a joint group's Euler angles on each branch of `flips` are within their limits, from the values
+    [B, 6, P] of its limit sinusoids (rows: angle 0 low, high, angle 1 low, high, angle 2 low, high).
 
     For an angle e = atan2(y, x) the sinusoid of limit l is `x sin l - y cos l`, which is sigma |v| sin(l - e)
     with sigma = -1 on the flipped branch: e is past `low` where sigma g_low <= 0 and short of `high` where
     sigma g_high >= 0, both needed for a range up to pi wide, either for a wider one. The middle angle is
-    tested on its sine, `g_low + sin(low)`.
+    tested on its sine, `g_low + sin(low)`. The branches share the comparisons (sigma g <= 0 is g >= 0 for
+    sigma = -1).
     """
-    sigma = -1.0 if flip else 1.0
-    feasible = None
-    for angle in (0, 2):
-        low, high = euler_limits[angle].tolist()
-        past_low = sigma * values[:, 2 * angle] <= 0
-        short_of_high = sigma * values[:, 2 * angle + 1] >= 0
-        inside = (past_low & short_of_high) if high - low <= math.pi else (past_low | short_of_high)
-        feasible = inside if feasible is None else feasible & inside
+    signs: dict[tuple[int, bool], torch.Tensor] = {}
+
+    def sign_test(row: int, nonpositive: bool) -> torch.Tensor:
+        if (row, nonpositive) not in signs:
+            signs[row, nonpositive] = values[:, row] <= 0 if nonpositive else values[:, row] >= 0
+        return signs[row, nonpositive]
+
     low, high = euler_limits[1].tolist()
     sine = values[:, 2] + math.sin(low)
-    middle = None
-    for a, b in _middle_sine_intervals(low, high, flip):
-        inside = (sine >= a) & (sine <= b)
-        middle = inside if middle is None else middle | inside
-    assert feasible is not None and middle is not None
-    return feasible & middle
+    results = []
+    for flip in flips:
+        feasible = None
+        for angle in (0, 2):
+            angle_low, angle_high = euler_limits[angle].tolist()
+            past_low = sign_test(2 * angle, not flip)
+            short_of_high = sign_test(2 * angle + 1, flip)
+            wide = angle_high - angle_low > math.pi
+            inside = (past_low | short_of_high) if wide else (past_low & short_of_high)
+            feasible = inside if feasible is None else feasible & inside
+        middle = None
+        for a, b in _middle_sine_intervals(low, high, flip):
+            inside = (sine >= a) & (sine <= b)
+            middle = inside if middle is None else middle | inside
+        assert feasible is not None and middle is not None
+        results.append(feasible & middle)
+    return results
 
 
 def _joints(
@@ -329,8 +356,7 @@ def solve(
         ),
         -2,
     )
-    cuts = torch.cat((torch.zeros(B, 1, dtype=dtype), _sinusoid_roots(sinusoids).flatten(1)), -1)
-    starts = cuts.sort(-1).values
+    starts = _swivel_cuts(sinusoids).sort(-1).values
     ends = torch.cat((starts[:, 1:], torch.full((B, 1), TWO_PI, dtype=dtype)), -1)
     lengths = ends - starts
     middles = (starts + ends) / 2.0
@@ -338,8 +364,8 @@ def solve(
     values = sinusoids @ basis.transpose(-1, -2)  # [B, 12, M]
     shoulder_branches = _possible_branches(shoulder_limits)
     wrist_branches = _possible_branches(wrist_limits)
-    shoulder_ok = [_group_feasible(values[:, :6], shoulder_limits, flip) for flip in shoulder_branches]
-    wrist_ok = [_group_feasible(values[:, 6:], wrist_limits, flip) for flip in wrist_branches]
+    shoulder_ok = _group_feasible(values[:, :6], shoulder_limits, shoulder_branches)
+    wrist_ok = _group_feasible(values[:, 6:], wrist_limits, wrist_branches)
     combos = [(i, j) for i in range(len(shoulder_branches)) for j in range(len(wrist_branches))]
     feasible = torch.stack([shoulder_ok[i] & wrist_ok[j] for i, j in combos], 1)  # [B, C, M]
     feasible &= elbow_ok[:, None, None] & (lengths > 0).unsqueeze(1)
