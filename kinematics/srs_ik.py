@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from kinematics.se3 import rot_x, rot_y, rot_z, skew
@@ -336,14 +337,16 @@ def solve(
     # Elbow from the shoulder-wrist distance, then the reference shoulder rotation (psi = 0).
     elbow, reachable = elbow_angle(base_p_wrist.square().sum(-1), geometry)
     elbow_ok = reachable & (elbow >= elbow_low - tolerance) & (elbow <= elbow_high + tolerance)
-    frame = swivel_frame(base_p_wrist, geometry)
+    # The circle in float64 (a few operations on [B, 3]): in float32 its radius loses most of its digits as the
+    # arm straightens, and solutions there missed their targets by up to 0.3 mm.
+    frame = swivel_frame(base_p_wrist.double(), geometry)
     lu = geometry.upper
-    upper_dir = (frame.h * frame.u + frame.r * frame.n) / lu
-    toward_wrist = (frame.r * frame.u - frame.h * frame.n) / lu
-    base_F = torch.stack((upper_dir, toward_wrist, -frame.m), -1)
+    upper_dir = ((frame.h * frame.u + frame.r * frame.n) / lu).to(dtype)
+    toward_wrist = ((frame.r * frame.u - frame.h * frame.n) / lu).to(dtype)
+    base_F = torch.stack((upper_dir, toward_wrist, -frame.m.to(dtype)), -1)
     # In the upper-arm frame the same triad is (-z, +x, -y): upper arm down, wrist forward (elbow flexes about -y).
     arm_F = base_R_wrist.new_tensor([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
-    shoulder_coefficients = _rotation_coefficients(base_F @ arm_F.T, frame.u)  # R03(psi)
+    shoulder_coefficients = _rotation_coefficients(base_F @ arm_F.T, frame.u.to(dtype))  # R03(psi)
     R34_T = rot_y(-elbow).transpose(-1, -2)
     # R47(psi) = R34^T R03(psi)^T R07, affine in the same basis.
     wrist_coefficients = torch.einsum("bij,bkjc,bkl->bilc", R34_T, shoulder_coefficients, base_R_wrist)
@@ -356,7 +359,8 @@ def solve(
         ),
         -2,
     )
-    starts = _swivel_cuts(sinusoids).sort(-1).values
+    # NumPy sorts these short rows ~8x faster than torch.sort (the same values: a sort is exact).
+    starts = torch.from_numpy(np.sort(_swivel_cuts(sinusoids).numpy(), axis=-1))
     ends = torch.cat((starts[:, 1:], torch.full((B, 1), TWO_PI, dtype=dtype)), -1)
     lengths = ends - starts
     middles = (starts + ends) / 2.0
@@ -393,24 +397,31 @@ def solve(
     psi = starts.gather(-1, segment.flatten(1)).view_as(segment)
     psi = psi + fraction * lengths.gather(-1, segment.flatten(1)).view_as(segment)
 
-    sin, cos = psi.sin(), psi.cos()
-    shoulder_flip = torch.tensor([shoulder_branches[i] for i, _ in combos])[:, None]  # [C, 1]
-    wrist_flip = torch.tensor([wrist_branches[j] for _, j in combos])[:, None]
+    # Joint values only on the branches with a feasible arc (about half of them): a branch without one has no
+    # valid solution, and its configurations are left at zero.
+    live = total[..., 0] > 0  # [M, C]
+    target, combo = live.nonzero().unbind(-1)
+    live_psi = psi[target, combo]  # [L, S]
+    sin, cos = live_psi.sin(), live_psi.cos()
+    shoulder_flip = torch.tensor([shoulder_branches[i] for i, _ in combos])[combo, None]  # [L, 1]
+    wrist_flip = torch.tensor([wrist_branches[j] for _, j in combos])[combo, None]
     shoulder_q, shoulder_in = _joints(
-        other_branch(shoulder_euler(_entries(shoulder_coefficients, sin, cos)), shoulder_flip),
+        other_branch(shoulder_euler(_entries(shoulder_coefficients[target], sin, cos)), shoulder_flip),
         SHOULDER,
         geometry,
         tolerance,
     )
     wrist_q, wrist_in = _joints(
-        other_branch(wrist_euler(_entries(wrist_coefficients, sin, cos)), wrist_flip),
+        other_branch(wrist_euler(_entries(wrist_coefficients[target], sin, cos)), wrist_flip),
         WRIST,
         geometry,
         tolerance,
     )
-    elbow_q = elbow.clamp(elbow_low, elbow_high)[:, None, None].expand_as(psi)
-    q = torch.stack((*shoulder_q, elbow_q, *wrist_q), -1)
-    valid = shoulder_in & wrist_in & feasible.gather(-1, segment) & (total > 0)
+    elbow_q = elbow.clamp(elbow_low, elbow_high)[target, None].expand_as(live_psi)
+    q = psi.new_zeros(*psi.shape, 7)
+    q[target, combo] = torch.stack((*shoulder_q, elbow_q, *wrist_q), -1)
+    valid = torch.zeros_like(psi, dtype=torch.bool)
+    valid[target, combo] = shoulder_in & wrist_in & feasible.gather(-1, segment)[target, combo]
     M, N = psi.shape[0], psi.shape[1] * S
     return index, IKSolution(
         q=q.reshape(M, N, 7),

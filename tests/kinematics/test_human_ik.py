@@ -168,6 +168,19 @@ def test_the_solvable_targets_carry_every_solution_of_the_dense_result(right_arm
     assert torch.equal(solvable.q, dense.q[index]) and torch.equal(solvable.swivel, dense.swivel[index])
 
 
+def test_a_branch_without_a_feasible_arc_has_no_solution_and_zero_configurations(right_arm):
+    """The closed form computes joint values only on the shoulder branches that have a feasible swivel arc (a
+    positive sample spacing); no sample of any other branch is valid, and its configurations are left at zero."""
+    q0 = random_configurations(right_arm.joint_limits, 300, seed=22)
+    solution = right_arm.inverse(right_arm.forward(q0).float())
+    S = 16
+    valid = solution.valid.view(300, -1, S)
+    dead = solution.swivel_step.view(300, -1, S)[..., 0] == 0  # [target, branch]
+    assert dead.any() and (~dead).any()
+    assert not valid[dead].any() and valid[~dead].any()
+    assert (solution.q.view(300, -1, S, 7)[dead] == 0).all()
+
+
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_the_reach_test_passes_every_wrist_frame_of_a_configuration_within_the_limits(side):
     """`within_reach` only drops targets without a solution: the wrist frames of random configurations, and of
