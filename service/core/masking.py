@@ -81,14 +81,14 @@ def masked_metrics(
 
 
 def cost_bounds(
-    least: torch.Tensor, free: torch.Tensor, goals: GoalCosts | None, metric: str, below: float
+    hand: GraspStats, free: torch.Tensor, goals: GoalCosts | None, metric: str, below: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The candidates (flat indices p * R + r) whose masked cost `metric` may be below `below`, and for each the
     bound that its masked cost is at least: the least over its free grasps (`free` [K, R]) of the grasps' least
-    contributions, from their least handover costs `least` [P, K]. Sparse: only the (pose, grasp) pairs whose
+    contributions, from their handover stats `hand` [P, K]. Sparse: only the (pose, grasp) pairs whose
     contribution is below `below` are expanded to the robot grasps that leave them free."""
-    P, R = least.shape[0], free.shape[1]
-    contribution = least_contributions(least, goals, metric)
+    P, R = hand.least.shape[0], free.shape[1]
+    contribution = least_contributions(hand, goals, metric)
     pose, grasp = (contribution < below).nonzero(as_tuple=True)
     pair, robot_grasp = free[grasp].nonzero(as_tuple=True)
     candidate = pose[pair] * R + robot_grasp

@@ -82,14 +82,12 @@ def reduce_targets(
 
 @dataclass
 class GoalCosts:
-    """Per human grasp [K]: configurations at the goals, expected goal cost (lam), mean goal cost (lam = 0) and
-    least goal cost, the regrasp penalty standing in for all three where the grasp has no configuration at any
-    goal."""
+    """Per human grasp [K]: configurations at the goals, expected goal cost (lam) and mean goal cost (lam = 0),
+    the regrasp penalty standing in for both where the grasp has no configuration at any goal."""
 
     count: torch.Tensor
     expected: torch.Tensor
     average: torch.Tensor
-    least: torch.Tensor
 
 
 def goal_costs(cost: torch.Tensor, valid: torch.Tensor, lam: float, regrasp_penalty: float) -> GoalCosts:
@@ -103,7 +101,6 @@ def goal_costs(cost: torch.Tensor, valid: torch.Tensor, lam: float, regrasp_pena
         count=count,
         expected=torch.where(has, E / torch.where(has, Z, 1.0), penalty),
         average=torch.where(has, S / torch.where(has, count, 1.0), penalty),
-        least=torch.where(has, stats.least[:, 0], penalty),
     )
 
 
@@ -162,13 +159,21 @@ def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | N
 METRICS = ("expected", "average", "average_pooled", "feasibility")
 
 
-def least_contributions(least: torch.Tensor, goals: GoalCosts | None, metric: str) -> torch.Tensor:
-    """[P, K]: per (handover pose, human grasp), the least item that a configuration of the grasp adds to the
-    mean that the cost `metric` is, from the grasps' least handover costs `least` [P, K] (inf where none). A
-    candidate's `metric` over any non-empty subset of its configurations is at least the least of these over its
-    free grasps: `expected` is a Boltzmann-weighted mean over the configurations q of C(q) + E_goal[k(q)] (the
-    transfer cost, where on, adds a term >= 0), `average` the plain mean of C(q) + A_goal[k(q)], and
-    `average_pooled` the mean over the handover costs, the goal costs of the grasps held and the regrasps."""
+def least_contributions(hand: GraspStats, goals: GoalCosts | None, metric: str) -> torch.Tensor:
+    """[P, K]: per (handover pose, human grasp), a lower bound on the mean of the items that the grasp's
+    configurations bring to the mean that the cost `metric` is, whichever of them are kept, from the handover
+    stats `hand` [P, K] (inf where the grasp has none). A mean over a union of groups is at least its least group
+    mean, so a candidate's `metric` over any non-empty subset of its configurations is at least the least of these
+    over its free grasps:
+
+    - `expected`: a Boltzmann-weighted mean over the configurations q of C(q) + E_goal[k(q)] (the transfer cost,
+      where on, adds a term >= 0), at least least + E_goal[k];
+    - `average`: the plain mean of C(q) + A_goal[k(q)], at least least + A_goal[k];
+    - `average_pooled`: a grasp held by j of its n handover configurations brings those j costs and all its m goal
+      configurations (mean A_goal[k]), a group mean at least (j least + m A_goal) / (j + m), whose least over
+      1 <= j <= n is at j = n where least < A_goal, else at j = 1; a grasp without goal configurations brings
+      each configuration with its regrasp, (C(q) + A_goal[k]) / 2."""
+    least = hand.least
     if goals is None:
         return least
     if metric == "expected":
@@ -176,7 +181,11 @@ def least_contributions(least: torch.Tensor, goals: GoalCosts | None, metric: st
     if metric == "average":
         return least + goals.average
     if metric == "average_pooled":
-        return torch.where(torch.isfinite(least), torch.minimum(least, goals.least), torch.inf)
+        m = goals.count
+        j = torch.where(least < goals.average, hand.count, 1.0)
+        held = (j * least + m * goals.average) / (j + m)
+        pooled = torch.where(m > 0, held, (least + goals.average) / 2)
+        return torch.where(torch.isfinite(least), pooled, torch.inf)
     raise ValueError(f"metric: expected one of {METRICS[:3]}, got {metric!r}")
 
 

@@ -72,9 +72,9 @@ def discretise_grasps(problem: Problem) -> Grasps:
 
 def score_candidates(
     problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
-) -> tuple[CandidateMetrics, torch.Tensor]:
-    """Metrics [P, R] of every handover pose with every robot grasp, and each (pose, human grasp)'s least
-    handover cost [P, K]: human IK in chunks of poses, each of at most `IK_SOLUTIONS_PER_CHUNK` solutions (or one
+) -> tuple[CandidateMetrics, GraspStats]:
+    """Metrics [P, R] of every handover pose with every robot grasp, and the handover stats [P, K] of each (pose,
+    human grasp) they come from: human IK in chunks of poses, each of at most `IK_SOLUTIONS_PER_CHUNK` solutions (or one
     pose)."""
     P, K = poses.shape[0], len(grasps.human)
     chunk = per_chunk(K * problem.solutions_per_target)
@@ -97,7 +97,7 @@ def score_candidates(
     metrics = candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
     if transfer is not None:
         metrics = with_transfer(metrics, hand, transfer, grasps.free, problem.transfer_weight)
-    return metrics, least
+    return metrics, hand
 
 
 def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -127,14 +127,15 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
 
 @dataclass
 class Search:
-    """Every candidate of a problem scored: what `select` ranks, once per metric. `least` [P, K] is each (handover
-    pose, human grasp)'s least handover cost (inf where it has no configuration)."""
+    """Every candidate of a problem scored: what `select` ranks, once per metric, and the handover stats `hand`
+    [P, K] of each (handover pose, human grasp) (counts, sums and least costs: what bounds the search under the
+    body checks)."""
 
     grasps: Grasps
     poses: torch.Tensor
     goals: GoalSolutions | None
     metrics: CandidateMetrics
-    least: torch.Tensor
+    hand: GraspStats
     timings: dict[str, float]
 
     @property
@@ -152,9 +153,9 @@ def search(problem: Problem, region: HandoverRegion, deadline: float | None = No
     goals = solve_goals(problem, grasps.human, deadline)
     timings["goal_ik"] = time.perf_counter() - mark
     mark = time.perf_counter()
-    metrics, least = score_candidates(problem, grasps, poses, goals, deadline)
+    metrics, hand = score_candidates(problem, grasps, poses, goals, deadline)
     timings["score"] = time.perf_counter() - mark
-    return Search(grasps, poses, goals, metrics, least, timings)
+    return Search(grasps, poses, goals, metrics, hand, timings)
 
 
 @dataclass
@@ -284,7 +285,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
         kth = float(torch.cat(found.score).sort().values[top_k - 1])
         goals = scored.goals.costs if scored.goals is not None else None
-        pool, pool_bound = cost_bounds(scored.least, grasps.free, goals, metric, kth)
+        pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
         seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
         seen[order[: found.checked]] = True
         unseen = ~seen[pool]

@@ -167,7 +167,7 @@ def solve_goals(problem: Problem, human: GraspSet, deadline: float | None = None
     unreachable = [name for name, ok in zip(problem.goal_names, reached.tolist(), strict=True) if not ok]
     if unreachable:
         raise PlanningError(f"goal(s) {unreachable} out of the person's reach with every human grasp")
-    costs = GoalCosts(*(torch.zeros(K, dtype=DTYPE) for _ in range(4)))  # filled in place, as the IK
+    costs = GoalCosts(*(torch.zeros(K, dtype=DTYPE) for _ in range(3)))  # filled in place, as the IK
     step = per_chunk(G * problem.solutions_per_target)
     for start in range(0, K, step):
         check_deadline(deadline, "computing the goals' costs")

@@ -11,14 +11,12 @@ from service.core.metrics import GoalCosts
 
 def regrasp_at_best(costs: GoalCosts, penalty: float) -> GoalCosts:
     """Goal costs where a grasp without goal configurations costs the best grasp's expected goal cost plus the
-    penalty (its mean and least cost likewise the best mean plus the penalty), instead of the penalty alone."""
+    penalty (its mean cost likewise), instead of the penalty alone."""
     has = costs.count > 0
     best_expected = torch.where(has, costs.expected, torch.inf).min()
     best_average = torch.where(has, costs.average, torch.inf).min()
-    average = torch.where(has, costs.average, best_average + penalty)
     return GoalCosts(
         count=costs.count,
         expected=torch.where(has, costs.expected, best_expected + penalty),
-        average=average,
-        least=torch.where(has, costs.least, average),
+        average=torch.where(has, costs.average, best_average + penalty),
     )

@@ -195,7 +195,7 @@ def test_the_search_under_the_body_checks_returns_the_best_masked_candidates_und
         assert got == pytest.approx(best.tolist(), rel=1e-6, abs=0.0), metric
         if metric != "feasibility":
             goal_costs = scored.goals.costs if scored.goals is not None else None
-            candidates, bound = cost_bounds(scored.least, scored.grasps.free, goal_costs, metric, torch.inf)
+            candidates, bound = cost_bounds(scored.hand, scored.grasps.free, goal_costs, metric, torch.inf)
             at = torch.full((len(everything),), torch.inf, dtype=torch.float64)
             at[candidates] = bound
             assert bool((values >= at[ok][kept] - 1e-12).all()), metric

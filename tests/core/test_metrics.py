@@ -1,12 +1,20 @@
 """The factorised metrics against plain-Python sums of the paper's equations, and the paper's two insights."""
 
+import itertools
 import math
 import random
 
 import pytest
 import torch
 
-from service.core.metrics import candidate_metrics, goal_costs, ranking, reduce_solutions, reduce_targets
+from service.core.metrics import (
+    candidate_metrics,
+    goal_costs,
+    least_contributions,
+    ranking,
+    reduce_solutions,
+    reduce_targets,
+)
 
 
 def random_problem(seed: int, P=3, K=5, N=4, R=4, G=2):
@@ -182,3 +190,27 @@ def test_reducing_the_solvable_targets_only_equals_reducing_every_target(seed):
     sparse = reduce_targets(cost.view(24, 5)[target], valid.view(24, 5)[target], target, (4, 6), 10.0)
     for name in ("count", "Z", "E", "S", "shift"):
         assert torch.equal(getattr(sparse, name), getattr(dense, name)), name
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_no_subset_of_a_candidates_configurations_scores_below_its_cost_bound(seed):
+    """Every non-empty subset of one pose's valid configurations (what the body checks may leave), each grasp's
+    goal costs unchanged: each cost metric over the subset is at least the least contribution of its grasps."""
+    cost, valid, _, goal_cost, goal_valid = random_problem(seed, P=1, K=3, N=4, G=2)
+    goal_valid[0] = [[False] * 4, [False] * 4]  # grasp 0 reaches no goal: a regrasp
+    goal_valid[1][0] = [True] * 4
+    hand = reduce_solutions(torch.tensor(cost, dtype=torch.float64), torch.tensor(valid), 2.0)
+    goals = goal_costs(torch.tensor(goal_cost, dtype=torch.float64), torch.tensor(goal_valid), 2.0, 4.0)
+    slots = torch.tensor(valid).nonzero().tolist()  # (pose, grasp, configuration)
+    assert len(slots) >= 3 and goals.count[0] == 0 and goals.count[1] >= 4
+    everything = torch.ones(3, 1, dtype=torch.bool)
+    for metric in ("expected", "average", "average_pooled"):
+        bound = least_contributions(hand, goals, metric)[0]
+        for size in range(1, len(slots) + 1):
+            for kept in itertools.combinations(slots, size):
+                mask = torch.zeros(1, 3, 4, dtype=torch.bool)
+                mask[tuple(torch.tensor(kept).T)] = True
+                subset = reduce_solutions(torch.tensor(cost, dtype=torch.float64), mask, 2.0)
+                value = float(getattr(candidate_metrics(subset, everything, goals), metric)[0, 0])
+                grasps = sorted({k for _, k, _ in kept})
+                assert value >= float(bound[grasps].min()) - 1e-12, (metric, kept)

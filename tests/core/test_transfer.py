@@ -115,10 +115,8 @@ def test_a_regrasp_costs_the_best_grasp_at_the_goal_plus_the_penalty():
         count=torch.tensor([3.0, 0.0, 5.0], dtype=DTYPE),
         expected=torch.tensor([4.0, 20.0, 2.5], dtype=DTYPE),
         average=torch.tensor([5.0, 20.0, 3.0], dtype=DTYPE),
-        least=torch.tensor([1.0, 20.0, 2.0], dtype=DTYPE),
     )
     got = regrasp_at_best(costs, 10.0)
     torch.testing.assert_close(got.expected, torch.tensor([4.0, 12.5, 2.5], dtype=DTYPE))
     torch.testing.assert_close(got.average, torch.tensor([5.0, 13.0, 3.0], dtype=DTYPE))
-    torch.testing.assert_close(got.least, torch.tensor([1.0, 13.0, 2.0], dtype=DTYPE))
     torch.testing.assert_close(got.count, costs.count)
