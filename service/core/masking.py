@@ -2,11 +2,10 @@
 removed (`service.core.collision.person_clear`), and bounds on what that removal can do to a candidate's metrics.
 
 Removing configurations can only lower a candidate's feasibility, so its unmasked feasibility bounds the masked
-one from above. The cost metrics are means over configurations, so the removal may move them either way, but a
-mean over any non-empty subset is at least its least item (`metrics.least_contributions`): a candidate's masked
-cost is at least the least, over the human grasps it leaves free, of that grasp's least contribution at the pose
-(`cost_bounds`). The planner's search for the best masked candidates (`service.core.planner.select`) stops on
-these bounds.
+one from above. The cost metrics are means, so the removal may move them either way, but a mean over groups of
+items is at least its least group mean (`metrics.least_contributions`): a candidate's masked cost is at least the
+least, over the human grasps it leaves free, of the bound on that grasp's group at the pose (`cost_bounds`). The
+planner's search for the best masked candidates (`service.core.planner.select`) stops on these bounds.
 """
 
 from __future__ import annotations
@@ -84,8 +83,8 @@ def cost_bounds(
     hand: GraspStats, free: torch.Tensor, goals: GoalCosts | None, metric: str, below: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The candidates (flat indices p * R + r) whose masked cost `metric` may be below `below`, and for each the
-    bound that its masked cost is at least: the least over its free grasps (`free` [K, R]) of the grasps' least
-    contributions, from their handover stats `hand` [P, K]. Sparse: only the (pose, grasp) pairs whose
+    bound that its masked cost is at least: the least over its free grasps (`free` [K, R]) of the grasps' bounds,
+    from their handover stats `hand` [P, K]. Sparse: only the (pose, grasp) pairs whose
     contribution is below `below` are expanded to the robot grasps that leave them free."""
     P, R = hand.least.shape[0], free.shape[1]
     contribution = least_contributions(hand, goals, metric)
