@@ -6,7 +6,7 @@ import math
 import pytest
 import torch
 
-from kinematics import PR2Arm
+from kinematics import PR2Arm, pr2_ik
 from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import make_transform, pose_error
 from tests.conftest import random_configurations
@@ -54,6 +54,35 @@ def test_deterministic_and_each_pose_answered_on_its_own(pr2):
         alone = solve_pr2(pr2, targets[i])
         assert torch.equal(alone.valid, batch.valid[i])
         torch.testing.assert_close(alone.q[alone.valid], batch.q[i][batch.valid[i]], atol=1e-12, rtol=0)
+
+
+def test_the_refinement_stopping_once_every_target_is_within_its_limits_changes_no_solution(pr2, monkeypatch):
+    """The golden-section refinement stops once every target it refines has a solution within the limits: a target
+    that only refinement solves gets the same solution alone (where the refinement stops early) as beside a pose
+    just out of reach (the elbow 0.05 rad past its limit), whose refinement runs every step."""
+    evaluations: list[int] = []
+    branches = pr2_ik._branches
+    monkeypatch.setattr(pr2_ik, "_branches", lambda *args: evaluations.append(1) or branches(*args))
+    every_step = 1 + 2 + pr2_ik.REFINE_ITERATIONS  # the samples, the first bracket, then one per step
+    q = torch.tensor([-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2], dtype=torch.float64)
+    q[3] = pr2.joint_limits[3, 0] - 0.05
+    out_of_reach = pr2.forward(q)
+    evaluations.clear()
+    assert not solve_pr2(pr2, out_of_reach).valid.any() and len(evaluations) == every_step
+    targets = reachable_poses(pr2, 2000, 35, 0.5)
+    solution = solve_pr2(pr2, targets)
+    refined = (~solution.valid[:, :-1].any(-1) & solution.valid[:, -1]).nonzero().squeeze(-1)
+    stopped_early = 0
+    for i in refined[:40].tolist():
+        evaluations.clear()
+        alone = solve_pr2(pr2, targets[i])
+        if len(evaluations) == every_step:
+            continue
+        beside = solve_pr2(pr2, torch.stack((targets[i], out_of_reach)))
+        assert bool(alone.valid[-1]) and bool(beside.valid[0, -1])
+        torch.testing.assert_close(alone.q[-1], beside.q[0, -1], atol=1e-12, rtol=0)
+        stopped_early += 1
+    assert stopped_early >= 1
 
 
 def test_unreachable_poses_have_no_solution(pr2):
