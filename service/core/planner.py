@@ -190,13 +190,20 @@ class _Found:
     indices: list[torch.Tensor] = field(default_factory=list)
     q: list[torch.Tensor] = field(default_factory=list)
     score: list[torch.Tensor] = field(default_factory=list)
-    count: int = 0
     checked: int = 0
     blocked: int = 0
 
+    @property
+    def count(self) -> int:
+        return sum(score.shape[0] for score in self.score)
+
+    def kth(self, top_k: int) -> float:
+        """The `top_k`-th best score found (inf while fewer are)."""
+        return float(torch.cat(self.score).sort().values[top_k - 1]) if self.count >= top_k else torch.inf
+
     def settled(self, top_k: int, bound: float) -> bool:
         """Whether `top_k` were found and the `top_k`-th ranks at least as well as `bound`."""
-        return self.count >= top_k and float(torch.cat(self.score).sort().values[top_k - 1]) <= bound
+        return self.count >= top_k and self.kth(top_k) <= bound
 
     def best(self, top_k: int) -> tuple[torch.Tensor, torch.Tensor]:
         """The best `top_k`'s flat indices and PR2 configurations (ties in the order they were found)."""
@@ -250,7 +257,6 @@ def _walk(
             found.indices.append(batch[group][keep])
             found.q.append(q[group][keep])
             found.score.append(value[keep])
-            found.count += int(keep.sum())
             following = start + int(group[-1]) + 1
             upcoming = float(bound[following]) if bound is not None and following < order.shape[0] else torch.inf
             if found.settled(top_k, upcoming):
@@ -283,7 +289,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     else:
         _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k)
     if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
-        kth = float(torch.cat(found.score).sort().values[top_k - 1])
+        kth = found.kth(top_k)
         goals = scored.goals.costs if scored.goals is not None else None
         pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
         seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
