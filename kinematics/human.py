@@ -10,7 +10,6 @@ The left arm is the mirror image of the right through the x-z plane.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 
 import torch
 
@@ -18,7 +17,7 @@ from kinematics.bodies import human_body
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
 from kinematics.solution import IKSolution
-from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, swivel_angle, within_reach
+from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, swivel_angle
 from kinematics.urdf import JointSpec, emit_urdf
 
 # Segment lengths as fractions of stature (Drillis and Contini, tabled by Winter).
@@ -30,7 +29,6 @@ SHOULDER_WIDTH_RATIO = 0.259
 # The palm frame (centre of the grip) along the fingers and out of the palm, as fractions of hand length.
 GRIP_ALONG_RATIO = 0.4
 GRIP_OUT_RATIO = 0.2
-IK_CHUNK = 8192  # targets per closed-form batch
 
 JOINTS = (
     "shoulder_flexion",
@@ -166,12 +164,12 @@ class HumanArm(SerialArm):
         batch = base_T_palm.shape[:-2]
         flat = base_T_palm.reshape(-1, 4, 4)
         B, N = flat.shape[0], self._solutions_per_target(swivel_samples)
+        index, part = self.inverse_solvable(flat, swivel_samples)
+        assert part.swivel is not None and part.swivel_step is not None  # the closed form gives both
         q = flat.new_zeros(B, N, 7)
         valid = torch.zeros(B, N, dtype=torch.bool)
         swivel, step = flat.new_zeros(B, N), flat.new_zeros(B, N)
-        for index, part in self._solve_chunks(flat, swivel_samples):
-            assert part.swivel is not None and part.swivel_step is not None  # the closed form gives both
-            q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
+        q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
         return IKSolution(
             q=q.reshape(*batch, N, 7),
             valid=valid.reshape(*batch, N),
@@ -180,40 +178,20 @@ class HumanArm(SerialArm):
         )
 
     def inverse_solvable(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> tuple[torch.Tensor, IKSolution]:
-        """`inverse` of palm poses [B, 4, 4], kept for the targets that may have a solution only: their indices
-        [M] and their solutions [M, N]; every other target has none. A plan's targets are mostly out of reach or
-        of the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result.
+        """`inverse` of palm poses [B, 4, 4], kept for the targets that have a solution only: their indices [M]
+        and their solutions [M, N]; every other target has none. A plan's targets are mostly out of reach or of
+        the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result.
 
         The poses are not checked (a planner's are products of checked object poses and grasps: checking each
         of them cost a fifth of the IK); `inverse` checks its own."""
-        N = self._solutions_per_target(swivel_samples)
-        indices, parts = [torch.zeros(0, dtype=torch.long)], []
-        empty = base_T_palm.new_zeros(0, N)
-        parts.append(IKSolution(empty.new_zeros(0, N, 7), torch.zeros(0, N, dtype=torch.bool), empty, empty))
-        for index, part in self._solve_chunks(base_T_palm, swivel_samples):
-            indices.append(index)
-            parts.append(part)
-        names = ("q", "valid", "swivel", "swivel_step")
-        return torch.cat(indices), IKSolution(*(torch.cat([getattr(p, name) for p in parts]) for name in names))
+        self._solutions_per_target(swivel_samples)
+        base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
+        return solve(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
 
     def _solutions_per_target(self, swivel_samples: int) -> int:
         if not isinstance(swivel_samples, int) or swivel_samples < 1:
             raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
         return solutions_per_target(self.geometry, swivel_samples)
-
-    def _solve_chunks(
-        self, base_T_palm: torch.Tensor, swivel_samples: int
-    ) -> Iterator[tuple[torch.Tensor, IKSolution]]:
-        """The closed form on palm poses [B, 4, 4] in chunks: each chunk's solvable targets (indices into the
-        batch) and their solutions. Only wrists that pass `within_reach` are solved; chunks keep intermediates in
-        cache (~1.3x faster)."""
-        base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
-        # Contiguous copies: torch's reductions over a strided [B, 3] (a column of [B, 4, 4]) run ~50x slower.
-        rotation, centre = base_T_hand[:, :3, :3].contiguous(), base_T_hand[:, :3, 3].contiguous()
-        reachable = within_reach(rotation, centre, self.geometry).nonzero().squeeze(-1)
-        for index in reachable.split(IK_CHUNK):
-            found, part = solve(rotation[index], centre[index], self.geometry, swivel_samples)
-            yield index[found], part
 
     def swivel(self, q: torch.Tensor) -> torch.Tensor:
         """Swivel angle [...] in [0, 2pi) of configurations [..., 7], in the convention of `inverse`."""

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 
 from kinematics.numeric_ik import POSITION_TOLERANCE, ROTATION_TOLERANCE
 from kinematics.pr2 import PR2Arm
-from kinematics.se3 import check_transforms, pose_error, rot_x, rot_y, rot_z
+from kinematics.pr2_kernel import branches as compiled_branches
+from kinematics.se3 import check_transforms, pose_error
 from kinematics.solution import IKSolution
 
 ROLL_SAMPLES = 32  # upper-arm roll angles, limits included (the refinement catches narrow feasible intervals)
@@ -35,10 +37,7 @@ REFINE_STARTS = 4  # roll samples of least violation around which a target witho
 REFINE_BELOW = 1.0
 REFINE_ITERATIONS = 48  # golden-section steps: the bracket shrinks by 0.618 each, to ~1e-11 rad
 LIMIT_TOLERANCE = 1e-5  # radians past a limit that still count as within it (then clamped; FK decides)
-_INFEASIBLE = 10.0  # violation of a branch without a real solution (above any limit violation in radians)
-FEASIBILITY_TOLERANCE = 1e-6  # how far rounding may take a real solution off the reals or past |cos| = 1; FK decides
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-_LIMITED = [0, 1, 3, 5]  # pan, lift, elbow flex, wrist flex: the joints whose limits a given roll can violate
 _BOUNDED = [0, 1, 2, 3, 5]  # every joint with limits (the upper-arm roll too)
 
 
@@ -106,46 +105,23 @@ def _branches(
     arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, roll: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Both branches at roll angles [B, S] for wrist centres d [B, 3] and tool rotations [B, 3, 3]:
-    q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2] (`_INFEASIBLE` and more where the
-    branch has no real solution)."""
-    lift_offset, a, b = arm.lift_offset, arm.upper_arm, arm.forearm
-    dx, dy, dz = (d[:, i, None, None] for i in range(3))  # [B, 1, 1]
-    rho = torch.hypot(dx, dy).clamp_min(1e-12)
-    phi = torch.atan2(dy, dx)
-    K = (d * d).sum(-1)[:, None, None] + lift_offset * lift_offset - a * a - b * b
-    s3 = roll.sin()[..., None]  # [B, S, 1]
-    s3sq = s3 * s3
-    A = rho * rho * (1.0 - s3sq * (lift_offset * lift_offset) / (a * a))
-    Bq = s3sq * lift_offset * rho * K / (a * a)
-    C = s3sq * (b * b - K * K / (4 * a * a)) - rho * rho
-    disc = Bq * Bq - 4 * A * C
-    sign = torch.tensor([-1.0, 1.0], dtype=torch.float64)
-    x = (-Bq + sign * disc.clamp_min(0).sqrt()) / (2 * A)  # cos(alpha), [B, S, 2]
-    c4 = (K - 2 * lift_offset * rho * x) / (2 * a * b)
-    deficit = torch.maximum(torch.maximum((-disc).clamp_min(0).sqrt() / (2 * A), x.abs() - 1), c4.abs() - 1)
-    x, c4 = x.clamp(-1, 1), c4.clamp(-1, 1)
-    s4 = -(1 - c4 * c4).sqrt()
-    alpha = torch.atan2(b * s3 * s4 / rho, x)
-    pan = _wrap(phi - alpha)
-    elbow = torch.atan2(s4, c4)
-    c3 = roll.cos()[..., None]
-    wx = pan.cos() * dx + pan.sin() * dy - lift_offset
-    vx, vz = a + b * c4, -b * s4 * c3
-    lift = torch.atan2(wx * vz - dz * vx, wx * vx + dz * vz)
-    roll3 = roll[..., None].expand_as(pan)
-    base_R_forearm = rot_z(pan) @ rot_y(lift) @ rot_x(roll3) @ rot_y(elbow)
-    M = base_R_forearm.transpose(-1, -2) @ rotation[:, None, None]  # forearm_R_tool = Rx(forearm) Ry(flex) Rx(wrist)
-    sin_flex = torch.hypot(M[..., 1, 0], M[..., 2, 0])
-    locked = sin_flex < 1e-9  # wrist flex at 0: only forearm roll + wrist roll is determined
-    flex = torch.atan2(-sin_flex, M[..., 0, 0])
-    forearm = torch.where(locked, 0.0, torch.atan2(-M[..., 1, 0], M[..., 2, 0]))
-    wrist = torch.where(locked, torch.atan2(M[..., 2, 1], M[..., 1, 1]), torch.atan2(-M[..., 0, 1], -M[..., 0, 2]))
-    q = torch.stack((pan, lift, roll3, elbow, _wrap(forearm), flex, _wrap(wrist)), -1)
-    limits = arm.joint_limits[_LIMITED]
-    limited = q[..., _LIMITED]
-    over = torch.maximum(limits[:, 0] - limited, limited - limits[:, 1]).amax(-1).clamp_min(0)
-    violation = torch.where(deficit > FEASIBILITY_TOLERANCE, _INFEASIBLE + deficit, over)
-    return q, violation
+    q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2] (`INFEASIBLE` and more where the
+    branch has no real solution), by the compiled kernel of `kinematics.pr2_kernel`."""
+    B, S = roll.shape
+    q = np.empty((B, S, 2, 7))
+    violation = np.empty((B, S, 2))
+    compiled_branches(
+        d.contiguous().numpy(),
+        rotation.contiguous().numpy(),
+        roll.contiguous().numpy(),
+        arm.lift_offset,
+        arm.upper_arm,
+        arm.forearm,
+        arm.joint_limits.double().numpy(),
+        q,
+        violation,
+    )
+    return torch.from_numpy(q), torch.from_numpy(violation)
 
 
 def _refine(

@@ -94,20 +94,21 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
     bad = ~torch.isfinite(flat).all(dim=(-1, -2))
     if bad.any():
         raise PoseError(f"{name}: NaN or infinite entries in pose {_first(bad)} (flattened batch index)")
-    bottom = flat[:, 3, :] - flat.new_tensor([0.0, 0.0, 0.0, 1.0])
-    bad = bottom.abs().amax(-1) > tolerance
-    if bad.any():
-        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first(bad)}")
+    bottom = (flat[:, 3, :] - flat.new_tensor([0.0, 0.0, 0.0, 1.0])).abs().amax(-1) > tolerance
     rotation = flat[:, :3, :3]
     eye = torch.eye(3, dtype=T.dtype, device=T.device)
     orthonormal_error = (rotation.transpose(-1, -2) @ rotation - eye).abs().amax((-1, -2))
+    # det(R) of an orthonormal R is the triple product of its rows (cheaper than torch.linalg.det's LU).
+    reflection = (torch.linalg.cross(rotation[:, 0], rotation[:, 1]) * rotation[:, 2]).sum(-1) < 0
+    if not (bottom | (orthonormal_error > tolerance) | reflection).any():  # one test of the usual case
+        return T
+    if bottom.any():
+        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first(bottom)}")
     bad = orthonormal_error > tolerance
     if bad.any():
         i = _first(bad)
         raise PoseError(f"{name}: rotation is not orthonormal in pose {i} (|R^T R - I| = {orthonormal_error[i]:.3g})")
-    bad = torch.linalg.det(rotation) < 0
-    if bad.any():
-        raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first(bad)}")
+    raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first(reflection)}")
     return T
 
 

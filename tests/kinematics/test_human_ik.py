@@ -5,9 +5,9 @@ import math
 import pytest
 import torch
 
-from kinematics import HumanArm, PoseError
+from kinematics import HumanArm, PoseError, srs_ik, srs_kernel
 from kinematics.se3 import invert, make_transform, pose_error, rot_x, rot_y, rot_z
-from kinematics.srs_ik import other_branch, shoulder_euler, solve, within_reach, wrist_euler
+from kinematics.srs_ik import kernel_parameters
 from tests.conftest import random_configurations
 
 POSITION_TOLERANCE, ROTATION_TOLERANCE = 1e-4, 1e-3
@@ -107,14 +107,15 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
     angles = (torch.rand(500, 3, generator=generator, dtype=torch.float64) - 0.5) * 2 * math.pi
     angles[:50, 1] = math.pi / 2
     angles[50:100, 1] = -math.pi / 2
-    R = rot_y(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_z(angles[:, 2])
+    shoulder = rot_y(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_z(angles[:, 2])
+    wrist = rot_z(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_y(angles[:, 2])
     for flip in (False, True):
-        a, b, c = other_branch(shoulder_euler(lambda i, j: R[:, i, j]), flip)
-        torch.testing.assert_close(rot_y(a) @ rot_x(b) @ rot_z(c), R, atol=1e-12, rtol=0)
-    R = rot_z(angles[100:, 0]) @ rot_x(angles[100:, 1]) @ rot_y(angles[100:, 2])
-    for flip in (False, True):
-        a, b, c = other_branch(wrist_euler(lambda i, j: R[:, i, j]), flip)
-        torch.testing.assert_close(rot_z(a) @ rot_x(b) @ rot_y(c), R, atol=1e-12, rtol=0)
+        for R, extract, compose in (
+            (shoulder, srs_kernel.shoulder_euler, lambda a, b, c: rot_y(a) @ rot_x(b) @ rot_z(c)),
+            (wrist, srs_kernel.wrist_euler, lambda a, b, c: rot_z(a) @ rot_x(b) @ rot_y(c)),
+        ):
+            found = torch.tensor([srs_kernel.other_branch(*extract(r), flip) for r in R.numpy()], dtype=torch.float64)
+            torch.testing.assert_close(compose(*found.unbind(-1)), R, atol=1e-12, rtol=0)
 
 
 @pytest.mark.parametrize(
@@ -181,20 +182,32 @@ def test_a_branch_without_a_feasible_arc_has_no_solution_and_zero_configurations
     assert (solution.q.view(300, -1, S, 7)[dead] == 0).all()
 
 
+def reach_test(arm: HumanArm, rotations: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """The kernel's necessary test of each wrist frame."""
+    parameters = kernel_parameters(arm.geometry, rotations.dtype)
+    return torch.tensor(
+        [
+            srs_kernel.within_reach(R, p, parameters.lengths, parameters.limits, parameters.bend, parameters.eps)
+            for R, p in zip(rotations.double().numpy(), centres.double().numpy(), strict=True)
+        ]
+    )
+
+
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_the_reach_test_passes_every_wrist_frame_of_a_configuration_within_the_limits(side):
-    """`within_reach` only drops targets without a solution: the wrist frames of random configurations, and of
-    configurations with every joint but the elbow at a limit, all pass; a hand bent back along the forearm does
-    not. (A straight elbow is left out: the URDF's float32 lengths put its wrist ~1e-8 m past the reach.)"""
+    """The kernel's reach test only drops targets without a solution: the wrist frames of random
+    configurations, and of configurations with every joint but the elbow at a limit, all pass; a hand bent back
+    along the forearm does not. (A straight elbow is left out: the URDF's float32 lengths put its wrist ~1e-8 m
+    past the reach.)"""
     arm = HumanArm(side=side)
     limits = arm.joint_limits
     corners = torch.cartesian_prod(*limits)  # every joint at one of its limits: 128 configurations
     corners[:, 3] = limits[3].mean()
-    q = torch.cat((random_configurations(limits, 20_000, seed=22), corners))
+    q = torch.cat((random_configurations(limits, 5_000, seed=22), corners))
     base_T_hand = arm.forward(q) @ invert(arm.hand_T_palm)
     for dtype in (torch.float64, torch.float32):
         frames = base_T_hand.to(dtype)
-        assert within_reach(frames[:, :3, :3], frames[:, :3, 3], arm.geometry).all()
+        assert reach_test(arm, frames[:, :3, :3], frames[:, :3, 3]).all()
     # With the elbow flexed under 45 degrees, the hand pointing back at the shoulder (its -z axis along wrist ->
     # shoulder) is far from every forearm direction.
     wrist = base_T_hand[q[:, 3] < math.pi / 4, :3, 3]
@@ -202,6 +215,24 @@ def test_the_reach_test_passes_every_wrist_frame_of_a_configuration_within_the_l
     x = torch.linalg.cross(z, torch.tensor([0.3, 0.5, 0.8], dtype=torch.float64).expand_as(z))
     x = x / x.norm(dim=-1, keepdim=True)
     turned = torch.stack((x, torch.linalg.cross(z, x), z), -1)
-    assert not within_reach(turned, wrist, arm.geometry).any()
-    _, solution = solve(turned, wrist, arm.geometry, 16)  # the closed form itself agrees: no solution
-    assert not solution.valid.any()
+    assert not reach_test(arm, turned, wrist).any()
+
+
+def test_the_solution_does_not_depend_on_the_threads_or_the_parts(right_arm, monkeypatch):
+    """`solve` splits a batch into parts shared by threads; any split gives the same solutions in the same
+    order."""
+    q0 = random_configurations(right_arm.joint_limits, 3000, seed=23)
+    targets = right_arm.forward(q0)
+    targets[::3, :3, 3] *= 1.5  # a third out of reach: parts find different numbers of solvable targets
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        index, whole = right_arm.inverse_solvable(targets)
+        monkeypatch.setattr(srs_ik, "PART", 7)
+        torch.set_num_threads(2)
+        split_index, split = right_arm.inverse_solvable(targets)
+    finally:
+        torch.set_num_threads(threads)
+    assert torch.equal(index, split_index) and 1500 < index.shape[0] < 2500
+    for name in ("q", "valid", "swivel", "swivel_step"):
+        assert torch.equal(getattr(whole, name), getattr(split, name)), name

@@ -1,0 +1,372 @@
+"""The closed form of `kinematics.srs_ik`, compiled (Numba) and run one target at a time.
+
+Per target it finds the swivel arcs on which every joint is within its limits, spreads the samples over them and
+computes the joint values, all in float64 scalars (the inputs may be float32). As eager torch, the same steps
+were some 250 operations over [targets, arcs] tensors, each a pass through memory; here they stay in registers.
+`solve_range` is free of the GIL, so threads split a batch (`kinematics.srs_ik.solve`).
+
+The parameters of an arm (`Parameters`) are flat arrays made once per geometry by `kinematics.srs_ik`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+ARCS = 25  # 0 and the two roots of each of the 12 limit sinusoids
+TINY = np.finfo(np.float64).tiny
+NO_BEND_TEST = -3.0  # `Parameters.bend` where the hand-bend test does not apply
+
+
+class Parameters(NamedTuple):
+    """An SRS arm for the kernel. `lengths` (upper, fore); `signs` [7]; `limits` [7, 2] of the joints;
+    `rows` [12, 5]: each limit sinusoid as (y entry, x entry, y weight, x weight, offset) on the flat 3 x 3
+    entries of its group's rotation (shoulder rows 0-5, wrist rows 6-11); `wide` [2, 3]: whether an Euler range
+    is wider than pi; `middle_sine` [2]: the sine of the lower limit of each group's middle Euler angle;
+    `branches` [2, 2]: the Euler branches each group allows, in slots (0: cos(middle) >= 0, 1: the other; -1:
+    an empty slot); `intervals` [2, 2, 5, 2] with `interval_count` [2, 2]: the sine intervals of the middle
+    angle per group and branch; `bend`: the hand-bend test's cosine bound (`NO_BEND_TEST` where it does not
+    apply); `eps` of the targets' dtype (the tolerances scale with it)."""
+
+    lengths: np.ndarray
+    signs: np.ndarray
+    limits: np.ndarray
+    rows: np.ndarray
+    wide: np.ndarray
+    middle_sine: np.ndarray
+    branches: np.ndarray
+    intervals: np.ndarray
+    interval_count: np.ndarray
+    bend: float
+    eps: float
+
+
+@njit(cache=True, nogil=True)
+def remainder(x: float) -> float:
+    """x mod 2pi in [0, 2pi) (by floor: fmod is several times slower)."""
+    m = x - TWO_PI * math.floor(x / TWO_PI)
+    return m if m < TWO_PI else 0.0
+
+
+@njit(cache=True, nogil=True)
+def shoulder_euler(r: np.ndarray) -> tuple[float, float, float]:
+    """Euler Y-X-Z angles of a rotation [3, 3] with cos(beta) >= 0; alpha -/+ gamma from sums and differences
+    of entries that stay well conditioned near the gimbal lock, where gamma is set to 0."""
+    difference = math.atan2(r[0, 1] - r[2, 0], r[0, 0] + r[2, 1])  # (1 + sin beta) (cos, sin)(alpha - gamma)
+    total = math.atan2(-(r[0, 1] + r[2, 0]), r[0, 0] - r[2, 1])  # (1 - sin beta) (cos, sin)(alpha + gamma)
+    if r[1, 0] * r[1, 0] + r[1, 1] * r[1, 1] < 1e-12:  # cos(beta)^2 == 0: exactly at the lock
+        if r[1, 2] < 0.0:
+            total = difference
+        else:
+            difference = total
+    alpha = (total + difference) / 2.0
+    gamma = (total - difference) / 2.0
+    cos_beta = r[1, 0] * math.sin(gamma) + r[1, 1] * math.cos(gamma)
+    beta = math.atan2(-r[1, 2], abs(cos_beta))
+    if cos_beta < 0.0:
+        return alpha + math.pi, beta, gamma + math.pi
+    return alpha, beta, gamma
+
+
+@njit(cache=True, nogil=True)
+def wrist_euler(r: np.ndarray) -> tuple[float, float, float]:
+    """Euler Z-X-Y angles of a rotation [3, 3] with cos(b) >= 0."""
+    return (
+        math.atan2(-r[0, 1], r[1, 1]),
+        math.atan2(r[2, 1], math.hypot(r[0, 1], r[1, 1])),
+        math.atan2(-r[2, 0], r[2, 2]),
+    )
+
+
+@njit(cache=True, nogil=True)
+def other_branch(e0: float, e1: float, e2: float, flip: bool) -> tuple[float, float, float]:
+    """The second Euler triple of the same rotation, (e0 + pi, pi - e1, e2 + pi), where `flip` (both sequences:
+    Ry(pi) Rx(pi - b) Rz(pi) = Rz(pi) Rx(pi - b) Ry(pi) = Rx(b))."""
+    if flip:
+        return e0 + math.pi, math.pi - e1, e2 + math.pi
+    return e0, e1, e2
+
+
+@njit(cache=True, nogil=True)
+def elbow_angle(distance_sq: float, upper: float, fore: float, eps: float) -> tuple[float, bool]:
+    """Elbow flexion in [0, pi] from the squared shoulder-wrist distance (atan2 form, stable when straight), and
+    whether the distance is reachable at all."""
+    outer = (upper + fore) ** 2 - distance_sq
+    inner = distance_sq - (upper - fore) ** 2
+    slack = 1e3 * eps * (upper + fore) ** 2
+    sine = math.sqrt(max(outer, 0.0) * max(inner, 0.0))
+    return math.atan2(sine, distance_sq - upper**2 - fore**2), outer >= -slack and inner >= -slack
+
+
+@njit(cache=True, nogil=True)
+def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.ndarray, bend: float, eps: float):
+    """Two necessary tests of a wrist frame (rotation R [3, 3], centre p [3]): the elbow can make the
+    shoulder-wrist distance within its limits, and (where `bend` applies) the hand can bend as far from some forearm
+    direction as the wrist's flexion and deviation allow: with R47 = Rz(a) Rx(b) Ry(c), the cosine between the
+    forearm and the hand (their -z axes) is cos(b) cos(c) >= `bend`, and over every swivel angle the largest
+    dot product of the forearm with the hand's direction g is ((d - h) g.u + r |g x u|) / fore. Targets that
+    fail either have no solution."""
+    upper, fore = lengths[0], lengths[1]
+    distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+    elbow, reachable = elbow_angle(distance_sq, upper, fore, eps)
+    tolerance = 10.0 * math.pi * eps
+    if not (reachable and limits[3, 0] - tolerance <= elbow <= limits[3, 1] + tolerance):
+        return False
+    if bend == NO_BEND_TEST:
+        return True
+    d = max(math.sqrt(distance_sq), TINY)
+    h = (upper**2 + d * d - fore**2) / (2.0 * d)
+    r = math.sqrt(max(upper**2 - h * h, 0.0))
+    along = -(R[0, 2] * p[0] + R[1, 2] * p[1] + R[2, 2] * p[2]) / d  # g.u
+    closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
+    return closest >= bend - 1e3 * eps
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _group_ok(values: np.ndarray, first: int, group: int, flip: int, wide, middle_sine, intervals, count):
+    """Whether a group's Euler angles on one branch are within their limits at one arc, from the values of its
+    six limit sinusoids (`values[first:first + 6]`: angle 0 low, high, angle 1 low, high, angle 2 low, high).
+
+    For e = atan2(y, x) the sinusoid of limit l is `x sin l - y cos l` = sigma |v| sin(l - e) with sigma = -1 on
+    the flipped branch: e is past `low` where sigma g_low <= 0 and short of `high` where sigma g_high >= 0, both
+    needed for a range up to pi wide, either for a wider one. The middle angle is tested on its sine."""
+    for angle in (0, 2):
+        low_value, high_value = values[first + 2 * angle], values[first + 2 * angle + 1]
+        past_low = low_value >= 0.0 if flip else low_value <= 0.0
+        short_of_high = high_value <= 0.0 if flip else high_value >= 0.0
+        inside = (past_low or short_of_high) if wide[group, angle] else (past_low and short_of_high)
+        if not inside:
+            return False
+    sine = values[first + 2] + middle_sine[group]
+    for k in range(count[group, flip]):  # noqa: SIM110 (a loop, not a generator, in compiled code)
+        if intervals[group, flip, k, 0] <= sine <= intervals[group, flip, k, 1]:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
+    """Joint values of one group from its Euler angles, shifted by multiples of 2pi into [low, low + 2pi) and
+    clamped into the limits (written to out[joint0:joint0 + 3]); whether all lie within them (up to
+    `tolerance`)."""
+    inside = True
+    for k, angle in enumerate((e0, e1, e2)):
+        joint = joint0 + k
+        low, high = limits[joint, 0], limits[joint, 1]
+        wrapped = remainder(signs[joint] * angle - (low - tolerance)) + (low - tolerance)
+        inside = inside and wrapped <= high + tolerance
+        out[joint] = min(max(wrapped, low), high)
+    return inside
+
+
+@njit(cache=True, nogil=True)
+def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
+    """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
+    for row in range(3):
+        for col in range(3):
+            out[row, col] = (
+                coefficients[group, row, col, 0] * sin_psi
+                + coefficients[group, row, col, 1] * cos_psi
+                + coefficients[group, row, col, 2]
+            )
+
+
+@njit(cache=True, nogil=True)
+def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, wide, middle_sine, branches,
+                intervals, interval_count, bend, eps, found, q, valid, swivel, step):  # fmt: skip
+    """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the
+    shoulder frame. Writes, in order, the targets with a feasible swivel arc only: their indices into `found`
+    and their solutions into q [., N, 7], valid, swivel and step [., N] from row 0 (N = branch pairs x
+    `samples`); returns how many. Every other target has no solution."""
+    upper, fore = lengths[0], lengths[1]
+    tolerance = 10.0 * math.pi * eps
+    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
+    combos = [(i, j) for i in range(2) for j in range(2) if branches[0, i] >= 0 and branches[1, j] >= 0]
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    ref = np.empty((3, 3))
+    coefficients = np.empty((2, 3, 3, 3))  # group, row, col, (sin, cos, 1)
+    sinusoids = np.empty((12, 3))
+    cuts = np.empty(ARCS)
+    lengths_of_arcs = np.empty(ARCS)
+    values = np.empty(12)
+    ok = np.empty((2, 2, ARCS), dtype=np.bool_)
+    feasible = np.empty(ARCS, dtype=np.bool_)
+    share = np.empty(ARCS)
+    cumulative = np.empty(ARCS)
+    rotation = np.empty((3, 3))
+    joints = np.empty(7)
+    count = 0
+    for b in range(start, stop):
+        for i in range(3):
+            p[i] = p_all[b, i]
+            for j in range(3):
+                R[i, j] = R_all[b, i, j]
+        if not within_reach(R, p, lengths, limits, bend, eps):
+            continue
+        distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+        elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
+
+        # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
+        # is vertical), m = u x n; the elbow circle's centre h u and radius r.
+        d = max(math.sqrt(distance_sq), TINY)
+        u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
+        n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
+        if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
+            n0, n1, n2 = -1.0 + u0 * u0, u0 * u1, u0 * u2  # (-1, 0, 0) - ((-1, 0, 0).u) u
+        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+        m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
+        h = (upper**2 + d * d - fore**2) / (2.0 * d)
+        r = math.sqrt(max(upper**2 - h * h, 0.0))
+        # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
+        # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
+        ref[0, 0], ref[1, 0], ref[2, 0] = (
+            (r * u0 - h * n0) / upper,
+            (r * u1 - h * n1) / upper,
+            (r * u2 - h * n2) / upper,
+        )
+        ref[0, 1], ref[1, 1], ref[2, 1] = m0, m1, m2
+        ref[0, 2], ref[1, 2], ref[2, 2] = (
+            -(h * u0 + r * n0) / upper,
+            -(h * u1 + r * n1) / upper,
+            -(h * u2 + r * n2) / upper,
+        )
+        # Rot(u, psi) ref = K ref sin psi - K K ref cos psi + (ref + K K ref) (Rodrigues, K = [u]x).
+        for j in range(3):
+            k0 = -u2 * ref[1, j] + u1 * ref[2, j]
+            k1 = u2 * ref[0, j] - u0 * ref[2, j]
+            k2 = -u1 * ref[0, j] + u0 * ref[1, j]
+            kk0, kk1, kk2 = -u2 * k1 + u1 * k2, u2 * k0 - u0 * k2, -u1 * k0 + u0 * k1
+            for i, (k, kk) in enumerate(((k0, kk0), (k1, kk1), (k2, kk2))):
+                coefficients[0, i, j, 0] = k
+                coefficients[0, i, j, 1] = -kk
+                coefficients[0, i, j, 2] = ref[i, j] + kk
+        # R47(psi) = R34^T R03(psi)^T R07 with R34^T = Ry(elbow): affine in the same basis.
+        c_e, s_e = math.cos(elbow), math.sin(elbow)
+        for c in range(3):
+            for i in range(3):
+                for j in range(3):
+                    rotation[i, j] = (
+                        coefficients[0, 0, i, c] * R[0, j]
+                        + coefficients[0, 1, i, c] * R[1, j]
+                        + coefficients[0, 2, i, c] * R[2, j]
+                    )  # (R03^T R07)[i, j]
+            for j in range(3):
+                coefficients[1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
+                coefficients[1, 1, j, c] = rotation[1, j]
+                coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
+
+        # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
+        # are 0, giving empty arcs), sort the cuts, and test each arc at its midpoint, per group and branch.
+        cuts[0] = 0.0
+        for k in range(12):
+            group = 0 if k < 6 else 1
+            y, x = int(rows[k, 0]), int(rows[k, 1])
+            for c in range(3):
+                sinusoids[k, c] = (
+                    coefficients[group, y // 3, y % 3, c] * rows[k, 2]
+                    + coefficients[group, x // 3, x % 3, c] * rows[k, 3]
+                )
+            sinusoids[k, 2] -= rows[k, 4]
+            a, b_, c_ = sinusoids[k, 0], sinusoids[k, 1], sinusoids[k, 2]
+            amplitude = math.hypot(a, b_)
+            ratio = -c_ / max(amplitude, TINY)
+            if amplitude > 1e-12 and abs(ratio) <= 1.0:
+                base, phase = math.asin(ratio), math.atan2(b_, a)
+                cuts[1 + k], cuts[13 + k] = remainder(base - phase), remainder(math.pi - base - phase)
+            else:
+                cuts[1 + k], cuts[13 + k] = 0.0, 0.0
+        for i in range(1, ARCS):  # insertion sort of 25 values
+            value, j = cuts[i], i - 1
+            while j >= 0 and cuts[j] > value:
+                cuts[j + 1] = cuts[j]
+                j -= 1
+            cuts[j + 1] = value
+        for m in range(ARCS):
+            end = cuts[m + 1] if m + 1 < ARCS else TWO_PI
+            lengths_of_arcs[m] = end - cuts[m]
+            ok[:, :, m] = False
+            if lengths_of_arcs[m] <= 0.0:  # a repeated cut (missing roots are all 0)
+                continue
+            middle = (cuts[m] + end) / 2.0
+            sin_middle, cos_middle = math.sin(middle), math.cos(middle)
+            for group in range(2):  # the wrist only where a shoulder branch is within its limits
+                if group == 1 and not (ok[0, 0, m] or ok[0, 1, m]):
+                    break
+                for k in range(6 * group, 6 * group + 6):
+                    values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
+                for slot in range(2):
+                    if branches[group, slot] >= 0:
+                        ok[group, slot, m] = _group_ok(
+                            values,
+                            6 * group,
+                            group,
+                            branches[group, slot],
+                            wide,
+                            middle_sine,
+                            intervals,
+                            interval_count,
+                        )
+        any_feasible = False
+        for i, j in combos:
+            for m in range(ARCS):
+                any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
+        if not any_feasible:
+            continue
+        found[count] = b
+
+        # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
+        # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
+        for combo, (i, j) in enumerate(combos):
+            intervals_here, total = 0, 0.0
+            for m in range(ARCS):
+                feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
+            for m in range(ARCS):
+                if feasible[m]:
+                    total += lengths_of_arcs[m]
+                    if not feasible[m - 1]:  # m - 1 = -1 wraps to the last arc
+                        intervals_here += 1
+            bonus = total / max(samples - intervals_here, 1) if intervals_here < samples else 0.0
+            running = 0.0
+            for m in range(ARCS):
+                share[m] = (lengths_of_arcs[m] if feasible[m] else 0.0) + (
+                    bonus if feasible[m] and not feasible[m - 1] else 0.0
+                )
+                running += share[m]
+                cumulative[m] = running
+            spacing = cumulative[ARCS - 1] / samples
+            live = total > 0.0
+            for s in range(samples):
+                n = combo * samples + s
+                target = (s + 0.5) * spacing
+                segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc
+                while segment < ARCS - 1 and cumulative[segment] <= target:
+                    segment += 1
+                fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
+                psi = cuts[segment] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
+                swivel[count, n] = psi
+                step[count, n] = spacing
+                if not live:  # no feasible arc on this branch pair: no solution, zero configurations
+                    q[count, n, :] = 0.0
+                    valid[count, n] = False
+                    continue
+                sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+                _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
+                e0, e1, e2 = shoulder_euler(rotation)
+                e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
+                inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
+                _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
+                e0, e1, e2 = wrist_euler(rotation)
+                e0, e1, e2 = other_branch(e0, e1, e2, branches[1, j] == 1)
+                inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
+                joints[3] = min(max(elbow, elbow_low), elbow_high)
+                for k in range(7):
+                    q[count, n, k] = joints[k]
+                valid[count, n] = inside and feasible[segment]
+        count += 1
+    return count
