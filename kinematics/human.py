@@ -143,6 +143,7 @@ class HumanArm(SerialArm):
         urdf = emit_urdf(f"human_{side}_arm", links[0], specs + body, geometry)
         super().__init__(urdf, f"{prefix}palm", links[0])
         self.geometry = SRSGeometry(self.upper_arm, self.forearm, SIGNS[side], self.joint_limits)
+        self._palm_T_hand_by_dtype: dict[torch.dtype, torch.Tensor] = {}
         self.rest = torch.tensor([math.radians(v) for v in REST_DEG], dtype=torch.float64) if rest is None else rest
         self.weights = torch.tensor(WEIGHTS, dtype=torch.float64) if weights is None else weights
         for name, value in (("rest", self.rest), ("weights", self.weights)):
@@ -185,8 +186,14 @@ class HumanArm(SerialArm):
         The poses are not checked (a planner's are products of checked object poses and grasps: checking each
         of them cost a fifth of the IK); `inverse` checks its own."""
         self._solutions_per_target(swivel_samples)
-        base_T_hand = base_T_palm @ invert(self.hand_T_palm.to(base_T_palm.dtype))
+        base_T_hand = base_T_palm @ self._palm_T_hand(base_T_palm.dtype)
         return solve(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
+
+    def _palm_T_hand(self, dtype: torch.dtype) -> torch.Tensor:
+        """The hand frame in the palm frame, in `dtype` (made once per dtype)."""
+        if dtype not in self._palm_T_hand_by_dtype:
+            self._palm_T_hand_by_dtype[dtype] = invert(self.hand_T_palm.to(dtype))
+        return self._palm_T_hand_by_dtype[dtype]
 
     def _solutions_per_target(self, swivel_samples: int) -> int:
         if not isinstance(swivel_samples, int) or swivel_samples < 1:

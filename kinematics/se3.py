@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -90,25 +91,25 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
         raise PoseError(f"{name}: expected shape [..., 4, 4], got {list(T.shape)}")
     if not T.is_floating_point():
         raise PoseError(f"{name}: expected a floating-point tensor, got {T.dtype}")
-    flat = T.reshape(-1, 4, 4)
-    bad = ~torch.isfinite(flat).all(dim=(-1, -2))
+    # In NumPy: these few operations on a small batch (the usual case) cost ~1 us each there, ~5 us in torch.
+    flat = T.detach().reshape(-1, 4, 4)
+    a = (flat if flat.dtype in (torch.float32, torch.float64) else flat.double()).numpy()
+    bad = ~np.isfinite(a).all(axis=(-1, -2))
     if bad.any():
-        raise PoseError(f"{name}: NaN or infinite entries in pose {_first(bad)} (flattened batch index)")
-    bottom = (flat[:, 3, :] - flat.new_tensor([0.0, 0.0, 0.0, 1.0])).abs().amax(-1) > tolerance
-    rotation = flat[:, :3, :3]
-    eye = torch.eye(3, dtype=T.dtype, device=T.device)
-    orthonormal_error = (rotation.transpose(-1, -2) @ rotation - eye).abs().amax((-1, -2))
-    # det(R) of an orthonormal R is the triple product of its rows (cheaper than torch.linalg.det's LU).
-    reflection = (torch.linalg.cross(rotation[:, 0], rotation[:, 1]) * rotation[:, 2]).sum(-1) < 0
-    if not (bottom | (orthonormal_error > tolerance) | reflection).any():  # one test of the usual case
-        return T
+        raise PoseError(f"{name}: NaN or infinite entries in pose {_first_np(bad)} (flattened batch index)")
+    bottom = np.abs(a[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0], dtype=a.dtype)).max(-1) > tolerance
     if bottom.any():
-        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first(bottom)}")
+        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first_np(bottom)}")
+    rotation = a[:, :3, :3]
+    orthonormal_error = np.abs(rotation.transpose(0, 2, 1) @ rotation - np.eye(3, dtype=a.dtype)).max(axis=(-1, -2))
     bad = orthonormal_error > tolerance
     if bad.any():
-        i = _first(bad)
+        i = _first_np(bad)
         raise PoseError(f"{name}: rotation is not orthonormal in pose {i} (|R^T R - I| = {orthonormal_error[i]:.3g})")
-    raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first(reflection)}")
+    # det(R) of an orthonormal R is the triple product of its rows.
+    bad = (np.cross(rotation[:, 0], rotation[:, 1]) * rotation[:, 2]).sum(-1) < 0
+    if bad.any():
+        raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first_np(bad)}")
     return T
 
 
@@ -128,3 +129,7 @@ def check_configurations(q: torch.Tensor, dof: int, name: str = "q") -> torch.Te
 
 def _first(mask: torch.Tensor) -> int:
     return int(mask.nonzero()[0, 0])
+
+
+def _first_np(mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])

@@ -15,6 +15,7 @@ kernel of `kinematics.srs_kernel`; this module holds the geometry, the kernel's 
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import math
 import threading
 from dataclasses import dataclass
@@ -41,6 +42,12 @@ class SRSGeometry:
     fore: float
     signs: tuple[int, ...]
     limits: torch.Tensor
+
+    @functools.cached_property
+    def branch_pairs(self) -> int:
+        """The shoulder and wrist Euler branch pairs that the limits allow."""
+        shoulder = _possible_branches(self.euler_limits(SHOULDER))
+        return len(shoulder) * len(_possible_branches(self.euler_limits(WRIST)))
 
     def euler_limits(self, joints: slice) -> torch.Tensor:
         """Limits [3, 2] of the Euler angles `sign * q` of one joint group."""
@@ -114,9 +121,7 @@ def _middle_sine_intervals(low: float, high: float, flip: bool) -> list[tuple[fl
 
 def solutions_per_target(geometry: SRSGeometry, swivel_samples: int) -> int:
     """N of `solve`: the swivel samples times the shoulder and wrist branch pairs that the limits allow."""
-    shoulder = _possible_branches(geometry.euler_limits(SHOULDER))
-    wrist = _possible_branches(geometry.euler_limits(WRIST))
-    return swivel_samples * len(shoulder) * len(wrist)
+    return swivel_samples * geometry.branch_pairs
 
 
 def _limit_rows(euler_limits: torch.Tensor, entries: tuple) -> list[tuple[float, ...]]:

@@ -163,6 +163,58 @@ def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
     return inside
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt: skip
+    """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and its
+    roots in [0, 2pi) into cuts[first] and cuts[second] (both 0 where it has none)."""
+    group = 0 if k < 6 else 1
+    y, x = int(rows[k, 0]), int(rows[k, 1])
+    for c in range(3):
+        sinusoids[k, c] = (
+            coefficients[group, y // 3, y % 3, c] * rows[k, 2] + coefficients[group, x // 3, x % 3, c] * rows[k, 3]
+        )
+    sinusoids[k, 2] -= rows[k, 4]
+    a, b, c = sinusoids[k, 0], sinusoids[k, 1], sinusoids[k, 2]
+    amplitude = math.hypot(a, b)
+    ratio = -c / max(amplitude, TINY)
+    if amplitude > 1e-12 and abs(ratio) <= 1.0:
+        base, phase = math.asin(ratio), math.atan2(b, a)
+        cuts[first], cuts[second] = remainder(base - phase), remainder(math.pi - base - phase)
+    else:
+        cuts[first], cuts[second] = 0.0, 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sort(values, n):  # fmt: skip
+    """Insertion sort of values[:n] in place (n <= 25)."""
+    for i in range(1, n):
+        value, j = values[i], i - 1
+        while j >= 0 and values[j] > value:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = value
+
+
+@njit(cache=True, nogil=True)
+def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, intervals, count):  # fmt: skip
+    """Whether a group's joints are within their limits on some branch at some swivel angle, from its own
+    sorted cuts[:n] (0 first): tested at the midpoint of each arc between them."""
+    values = np.empty(12)
+    for m in range(n):
+        end = cuts[m + 1] if m + 1 < n else TWO_PI
+        if end <= cuts[m]:
+            continue
+        middle = (cuts[m] + end) / 2.0
+        sin_middle, cos_middle = math.sin(middle), math.cos(middle)
+        for k in range(6 * group, 6 * group + 6):
+            values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
+        for slot in range(2):
+            flip = branches[group, slot]
+            if flip >= 0 and _group_ok(values, 6 * group, group, flip, wide, middle_sine, intervals, count):
+                return True
+    return False
+
+
 @njit(cache=True, nogil=True)
 def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
     """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
@@ -263,30 +315,17 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
 
         # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
         # are 0, giving empty arcs), sort the cuts, and test each arc at its midpoint, per group and branch.
+        # The wrist's own cuts first: most targets that reach this far have no swivel angle at which the wrist
+        # is within its limits (feasibility is constant between consecutive cuts of a group), and stop here.
         cuts[0] = 0.0
-        for k in range(12):
-            group = 0 if k < 6 else 1
-            y, x = int(rows[k, 0]), int(rows[k, 1])
-            for c in range(3):
-                sinusoids[k, c] = (
-                    coefficients[group, y // 3, y % 3, c] * rows[k, 2]
-                    + coefficients[group, x // 3, x % 3, c] * rows[k, 3]
-                )
-            sinusoids[k, 2] -= rows[k, 4]
-            a, b_, c_ = sinusoids[k, 0], sinusoids[k, 1], sinusoids[k, 2]
-            amplitude = math.hypot(a, b_)
-            ratio = -c_ / max(amplitude, TINY)
-            if amplitude > 1e-12 and abs(ratio) <= 1.0:
-                base, phase = math.asin(ratio), math.atan2(b_, a)
-                cuts[1 + k], cuts[13 + k] = remainder(base - phase), remainder(math.pi - base - phase)
-            else:
-                cuts[1 + k], cuts[13 + k] = 0.0, 0.0
-        for i in range(1, ARCS):  # insertion sort of 25 values
-            value, j = cuts[i], i - 1
-            while j >= 0 and cuts[j] > value:
-                cuts[j + 1] = cuts[j]
-                j -= 1
-            cuts[j + 1] = value
+        for k in range(6, 12):
+            _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
+        _sort(cuts, 13)
+        if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count):
+            continue
+        for k in range(6):
+            _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
+        _sort(cuts, ARCS)
         for m in range(ARCS):
             end = cuts[m + 1] if m + 1 < ARCS else TWO_PI
             lengths_of_arcs[m] = end - cuts[m]
