@@ -6,7 +6,8 @@ FROM python:3.11-slim
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    NUMBA_CACHE_DIR=/var/cache/handover-numba
 
 # The CPU wheel first, from PyTorch's index: PyPI's Linux torch is a CUDA build of several GB. The server
 # extra's torch>=2.4 is then satisfied and installs nothing more.
@@ -20,6 +21,10 @@ COPY service ./service
 COPY clients ./clients
 # Serving only: the studies' SciPy and matplotlib (the `studies` extra) stay out of the image.
 RUN pip install ".[server]" && useradd --create-home --uid 10001 handover
+# The closed forms' Numba kernels, compiled into a cache the service's user owns: without it every container
+# start would compile them again (~10 s) where the user cannot write beside the installed sources. From /, so
+# that the installed package is compiled (Numba's cache is keyed by the source file), not /app's copy.
+RUN cd / && python -c "import kinematics; kinematics.compile_kernels()" && chown -R handover /var/cache/handover-numba
 
 USER handover
 EXPOSE 8000

@@ -98,6 +98,24 @@ def test_runs_as_a_user_it_creates_not_root():
     assert [k for k, _ in STEPS].index("USER") < [k for k, _ in STEPS].index("CMD")
 
 
+def test_the_kernels_are_compiled_into_a_numba_cache_the_user_owns():
+    """The image compiles the closed forms once, after installing the project and before dropping to its user,
+    from the installed package, into `NUMBA_CACHE_DIR`, which it gives to that user (Numba reads and updates its
+    cache there)."""
+    env = re.search(r"NUMBA_CACHE_DIR=(\S+)", " ".join(steps("ENV")))
+    assert env, "NUMBA_CACHE_DIR is not set"
+    runs = steps("RUN")
+    project = next(i for i, run in enumerate(runs) if re.search(r"pip install \S*\.\[", run))
+    compiled = next(i for i, run in enumerate(runs) if "kinematics.compile_kernels()" in run)
+    user = steps("USER")[0]
+    assert project < compiled and f"chown -R {user} {env.group(1)}" in runs[compiled]
+    # The installed package, not the copied sources of the working directory (the cache is keyed by source file).
+    workdir = steps("WORKDIR")[0]
+    assert runs[compiled].startswith("cd ") and runs[compiled].split()[1] != workdir
+    kinds = [k for k, _ in STEPS]
+    assert kinds.index("USER") > [i for i, k in enumerate(kinds) if k == "RUN"][compiled]
+
+
 def test_cmd_is_the_handover_entry_point_and_parses(monkeypatch):
     command = exec_form(steps("CMD")[0])
     assert command[0] in PYPROJECT["project"]["scripts"]
