@@ -17,6 +17,7 @@ from __future__ import annotations
 import concurrent.futures
 import functools
 import math
+import os
 import threading
 from dataclasses import dataclass
 
@@ -177,7 +178,7 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
 
 
 _PARAMETERS: dict[tuple, Parameters] = {}
-_POOL: list[concurrent.futures.ThreadPoolExecutor] = []
+_POOL: list[tuple[int, int, concurrent.futures.ThreadPoolExecutor]] = []  # (process id, threads, pool)
 _POOL_LOCK = threading.Lock()
 
 
@@ -190,11 +191,13 @@ def _parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
 
 
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
-    """A process-wide pool of at least `threads` threads (the kernel releases the GIL)."""
+    """A process-wide pool of at least `threads` threads (the kernel releases the GIL); a forked child, which
+    inherits its parent's pool without its threads, makes its own."""
     with _POOL_LOCK:
-        if not _POOL or _POOL[0]._max_workers < threads:
-            _POOL[:] = [concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="srs-ik")]
-        return _POOL[0]
+        if not _POOL or _POOL[0][0] != os.getpid() or _POOL[0][1] < threads:
+            pool = concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="srs-ik")
+            _POOL[:] = [(os.getpid(), threads, pool)]
+        return _POOL[0][2]
 
 
 def solve(

@@ -1,6 +1,7 @@
 """Closed-form human-arm IK: coverage, exactness, limits, swivel density, bad input."""
 
 import math
+import multiprocessing
 
 import pytest
 import torch
@@ -236,3 +237,19 @@ def test_the_solution_does_not_depend_on_the_threads_or_the_parts(right_arm, mon
     assert torch.equal(index, split_index) and 1500 < index.shape[0] < 2500
     for name in ("q", "valid", "swivel", "swivel_step"):
         assert torch.equal(getattr(whole, name), getattr(split, name)), name
+
+
+def _pool_answers() -> None:
+    assert srs_ik._pool(2).submit(int, "7").result(timeout=10) == 7
+
+
+def test_a_forked_child_gets_a_working_thread_pool():
+    """A forked child inherits the kernel's thread pool without its threads: it makes its own rather than wait
+    on the dead one (only Python threads run in the child, no torch work)."""
+    srs_ik._pool(2).submit(int, "1").result()  # the parent's pool exists and has run
+    child = multiprocessing.get_context("fork").Process(target=_pool_answers)
+    child.start()
+    child.join(30)
+    if child.is_alive():
+        child.kill()
+    assert child.exitcode == 0
