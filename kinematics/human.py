@@ -17,7 +17,7 @@ from kinematics.bodies import human_body
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
 from kinematics.solution import IKSolution
-from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, swivel_angle
+from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, solve_dense, swivel_angle
 from kinematics.urdf import JointSpec, emit_urdf
 
 # Segment lengths as fractions of stature (Drillis and Contini, tabled by Winter).
@@ -162,20 +162,17 @@ class HumanArm(SerialArm):
         is within the joint limits and reaches its target; an unreachable target has no valid solution.
         """
         check_transforms(base_T_palm, "base_T_palm")
+        self._solutions_per_target(swivel_samples)
         batch = base_T_palm.shape[:-2]
-        flat = base_T_palm.reshape(-1, 4, 4)
-        B, N = flat.shape[0], self._solutions_per_target(swivel_samples)
-        index, part = self.inverse_solvable(flat, swivel_samples)
-        assert part.swivel is not None and part.swivel_step is not None  # the closed form gives both
-        q = flat.new_zeros(B, N, 7)
-        valid = torch.zeros(B, N, dtype=torch.bool)
-        swivel, step = flat.new_zeros(B, N), flat.new_zeros(B, N)
-        q[index], valid[index], swivel[index], step[index] = part.q, part.valid, part.swivel, part.swivel_step
+        base_T_hand = base_T_palm.reshape(-1, 4, 4) @ self._palm_T_hand(base_T_palm.dtype)
+        solution = solve_dense(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
+        assert solution.swivel is not None and solution.swivel_step is not None  # the closed form gives both
+        N = solution.valid.shape[-1]
         return IKSolution(
-            q=q.reshape(*batch, N, 7),
-            valid=valid.reshape(*batch, N),
-            swivel=swivel.reshape(*batch, N),
-            swivel_step=step.reshape(*batch, N),
+            q=solution.q.reshape(*batch, N, 7),
+            valid=solution.valid.reshape(*batch, N),
+            swivel=solution.swivel.reshape(*batch, N),
+            swivel_step=solution.swivel_step.reshape(*batch, N),
         )
 
     def inverse_solvable(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> tuple[torch.Tensor, IKSolution]:

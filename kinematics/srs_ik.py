@@ -19,7 +19,9 @@ import functools
 import math
 import os
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -30,6 +32,7 @@ from kinematics.srs_kernel import NO_BEND_TEST, Parameters, solve_range
 
 TWO_PI = 2.0 * math.pi
 PART = 2048  # targets per kernel call: the unit of work that the threads share
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -200,6 +203,14 @@ def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
         return _POOL[0][2]
 
 
+def _run_parts(B: int, run: Callable[[int], T]) -> list[T]:
+    """`run(start)` for each part of `PART` targets of a batch of B, on torch's intra-op thread count of threads
+    (the kernel releases the GIL), in order; the results do not depend on the split."""
+    starts = range(0, max(B, 1), PART)
+    threads = min(torch.get_num_threads(), len(starts))
+    return list(_pool(threads).map(run, starts)) if threads > 1 else [run(start) for start in starts]
+
+
 def solve(
     base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
 ) -> tuple[torch.Tensor, IKSolution]:
@@ -207,33 +218,49 @@ def solve(
     have a feasible swivel arc only (every other target has none): their indices [M] into the batch, in order,
     and q [M, N, 7], valid [M, N], each solution's swivel angle and the spacing of the swivel samples on its
     branch pair (N = `solutions_per_target`). A branch pair without a feasible arc has no valid solution and
-    zero configurations.
-
-    The targets go to the kernel in parts of `PART`, shared by torch's intra-op thread count of threads; the
-    results do not depend on the split."""
-    dtype = base_R_wrist.dtype
-    parameters = _parameters(geometry, dtype)
+    zero configurations."""
+    parameters = _parameters(geometry, base_R_wrist.dtype)
     rotations = base_R_wrist.detach().contiguous().numpy()
     centres = base_p_wrist.detach().contiguous().numpy()
-    B, N = rotations.shape[0], solutions_per_target(geometry, swivel_samples)
+    B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
 
     def run(start: int) -> tuple[np.ndarray, ...]:
         stop = min(start + PART, B)
         # Rows are written only for targets with a feasible arc: np.empty's untouched pages cost no memory.
         found = np.empty(stop - start, dtype=np.int64)
-        q = np.empty((stop - start, N, 7), dtype=rotations.dtype)
+        q = np.empty((stop - start, N, 7), dtype=dtype)
         valid = np.empty((stop - start, N), dtype=np.bool_)
-        swivel, step = np.empty((stop - start, N), dtype=rotations.dtype), np.empty_like(valid, rotations.dtype)
-        count = solve_range(rotations, centres, start, stop, swivel_samples, *parameters, found, q, valid, swivel, step)
+        swivel, step = np.empty((stop - start, N), dtype=dtype), np.empty((stop - start, N), dtype=dtype)
+        count = solve_range(
+            rotations, centres, start, stop, swivel_samples, *parameters, False, found, q, valid, swivel, step
+        )
         return found[:count], q[:count], valid[:count], swivel[:count], step[:count]
 
-    starts = range(0, B, PART)
-    threads = min(torch.get_num_threads(), len(starts))
-    parts = list(_pool(threads).map(run, starts)) if threads > 1 else [run(start) for start in starts]
-    if not parts:
-        parts = [run(0)]
+    parts = _run_parts(B, run)
     found, q, valid, swivel, step = (torch.from_numpy(np.concatenate(arrays)) for arrays in zip(*parts, strict=True))
     return found, IKSolution(q=q, valid=valid, swivel=swivel, swivel_step=step)
+
+
+def solve_dense(
+    base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
+) -> IKSolution:
+    """`solve` for every target: q [B, N, 7], valid, swivel and swivel_step [B, N], zero for the targets without
+    a solution. The kernel writes each target's row in place (no compact copy to scatter)."""
+    parameters = _parameters(geometry, base_R_wrist.dtype)
+    rotations = base_R_wrist.detach().contiguous().numpy()
+    centres = base_p_wrist.detach().contiguous().numpy()
+    B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
+    # Zeroed (lazily, by the OS) for the rows the kernel leaves: the targets without a solution.
+    q, valid = np.zeros((B, N, 7), dtype=dtype), np.zeros((B, N), dtype=np.bool_)
+    swivel, step = np.zeros((B, N), dtype=dtype), np.zeros((B, N), dtype=dtype)
+
+    def run(start: int) -> None:
+        found = np.empty(min(start + PART, B) - start, dtype=np.int64)
+        stop = start + found.shape[0]
+        solve_range(rotations, centres, start, stop, swivel_samples, *parameters, True, found, q, valid, swivel, step)
+
+    _run_parts(B, run)
+    return IKSolution(*(torch.from_numpy(array) for array in (q, valid, swivel, step)))
 
 
 def swivel_angle(q: torch.Tensor, geometry: SRSGeometry) -> torch.Tensor:

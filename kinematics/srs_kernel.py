@@ -229,11 +229,12 @@ def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
 
 @njit(cache=True, nogil=True)
 def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, wide, middle_sine, branches,
-                intervals, interval_count, bend, eps, found, q, valid, swivel, step):  # fmt: skip
+                intervals, interval_count, bend, eps, dense, found, q, valid, swivel, step):  # fmt: skip
     """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the
-    shoulder frame. Writes, in order, the targets with a feasible swivel arc only: their indices into `found`
-    and their solutions into q [., N, 7], valid, swivel and step [., N] from row 0 (N = branch pairs x
-    `samples`); returns how many. Every other target has no solution."""
+    shoulder frame. Writes, in order, the indices of the targets with a feasible swivel arc into `found` and
+    returns how many; every other target has no solution. Their solutions go into q [., N, 7], valid, swivel
+    and step [., N] (N = branch pairs x `samples`): row b of [B, ...] arrays where `dense` (the other rows are
+    left as they are), else in order from row 0."""
     upper, fore = lengths[0], lengths[1]
     tolerance = 10.0 * math.pi * eps
     elbow_low, elbow_high = limits[3, 0], limits[3, 1]
@@ -358,6 +359,7 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
         if not any_feasible:
             continue
         found[count] = b
+        row = b if dense else count
 
         # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
         # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
@@ -388,11 +390,11 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
                     segment += 1
                 fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
                 psi = cuts[segment] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
-                swivel[count, n] = psi
-                step[count, n] = spacing
+                swivel[row, n] = psi
+                step[row, n] = spacing
                 if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                    q[count, n, :] = 0.0
-                    valid[count, n] = False
+                    q[row, n, :] = 0.0
+                    valid[row, n] = False
                     continue
                 sin_psi, cos_psi = math.sin(psi), math.cos(psi)
                 _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
@@ -405,7 +407,7 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
                 inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
                 joints[3] = min(max(elbow, elbow_low), elbow_high)
                 for k in range(7):
-                    q[count, n, k] = joints[k]
-                valid[count, n] = inside and feasible[segment]
+                    q[row, n, k] = joints[k]
+                valid[row, n] = inside and feasible[segment]
         count += 1
     return count
