@@ -10,20 +10,6 @@ class PoseError(ValueError):
     """A pose or configuration tensor that the kinematics cannot accept (shape, NaN, not a rigid transform)."""
 
 
-def skew(v: torch.Tensor) -> torch.Tensor:
-    """[..., 3] -> [..., 3, 3] with skew(a) @ b == cross(a, b)."""
-    x, y, z = v.unbind(-1)
-    zero = torch.zeros_like(x)
-    return torch.stack(
-        (
-            torch.stack((zero, -z, y), -1),
-            torch.stack((z, zero, -x), -1),
-            torch.stack((-y, x, zero), -1),
-        ),
-        -2,
-    )
-
-
 def rot_x(angle: torch.Tensor) -> torch.Tensor:
     """Rotation about x by `angle` [...] -> [..., 3, 3]."""
     c, s, one, zero = angle.cos(), angle.sin(), torch.ones_like(angle), torch.zeros_like(angle)

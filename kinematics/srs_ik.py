@@ -180,17 +180,22 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
     )
 
 
-_PARAMETERS: dict[tuple, Parameters] = {}
 _POOL: list[tuple[int, int, concurrent.futures.ThreadPoolExecutor]] = []  # (process id, threads, pool)
 _POOL_LOCK = threading.Lock()
 
 
 def _parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
-    """`kernel_parameters`, made once per arm and dtype."""
-    key = (geometry.upper, geometry.fore, geometry.signs, tuple(geometry.limits.flatten().tolist()), dtype)
-    if key not in _PARAMETERS:
-        _PARAMETERS[key] = kernel_parameters(geometry, dtype)
-    return _PARAMETERS[key]
+    """`kernel_parameters`, made once per arm and dtype (the last 64, as personalised arms come and go)."""
+    limits = tuple(geometry.limits.flatten().tolist())
+    return _parameters_of(geometry.upper, geometry.fore, geometry.signs, limits, dtype)
+
+
+@functools.lru_cache(maxsize=64)
+def _parameters_of(
+    upper: float, fore: float, signs: tuple[int, ...], limits: tuple[float, ...], dtype: torch.dtype
+) -> Parameters:
+    geometry = SRSGeometry(upper, fore, signs, torch.tensor(limits, dtype=torch.float64).view(7, 2))
+    return kernel_parameters(geometry, dtype)
 
 
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
