@@ -26,7 +26,7 @@ from typing import TypeVar
 import numpy as np
 import torch
 
-from kinematics.se3 import rot_x, rot_y, rot_z
+from kinematics.se3 import PoseError, rot_x, rot_y, rot_z
 from kinematics.solution import IKSolution
 from kinematics.srs_kernel import NO_BEND_TEST, Parameters, solve_range
 
@@ -208,6 +208,17 @@ def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
         return _POOL[0][2]
 
 
+def _kernel_inputs(
+    base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry
+) -> tuple[Parameters, np.ndarray, np.ndarray]:
+    """The kernel's parameters for the targets' dtype and the targets as contiguous arrays; PoseError for a
+    dtype the kernel has no form for."""
+    if base_R_wrist.dtype not in (torch.float32, torch.float64):
+        raise PoseError(f"targets: expected float32 or float64, got {base_R_wrist.dtype}")
+    parameters = _parameters(geometry, base_R_wrist.dtype)
+    return parameters, base_R_wrist.detach().contiguous().numpy(), base_p_wrist.detach().contiguous().numpy()
+
+
 def _run_parts(B: int, run: Callable[[int], T]) -> list[T]:
     """`run(start)` for each part of `PART` targets of a batch of B, on torch's intra-op thread count of threads
     (the kernel releases the GIL), in order; the results do not depend on the split."""
@@ -224,9 +235,7 @@ def solve(
     and q [M, N, 7], valid [M, N], each solution's swivel angle and the spacing of the swivel samples on its
     branch pair (N = `solutions_per_target`). A branch pair without a feasible arc has no valid solution and
     zero configurations."""
-    parameters = _parameters(geometry, base_R_wrist.dtype)
-    rotations = base_R_wrist.detach().contiguous().numpy()
-    centres = base_p_wrist.detach().contiguous().numpy()
+    parameters, rotations, centres = _kernel_inputs(base_R_wrist, base_p_wrist, geometry)
     B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
 
     def run(start: int) -> tuple[np.ndarray, ...]:
@@ -251,9 +260,7 @@ def solve_dense(
 ) -> IKSolution:
     """`solve` for every target: q [B, N, 7], valid, swivel and swivel_step [B, N], zero for the targets without
     a solution. The kernel writes each target's row in place (no compact copy to scatter)."""
-    parameters = _parameters(geometry, base_R_wrist.dtype)
-    rotations = base_R_wrist.detach().contiguous().numpy()
-    centres = base_p_wrist.detach().contiguous().numpy()
+    parameters, rotations, centres = _kernel_inputs(base_R_wrist, base_p_wrist, geometry)
     B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
     # Zeroed (lazily, by the OS) for the rows the kernel leaves: the targets without a solution.
     q, valid = np.zeros((B, N, 7), dtype=dtype), np.zeros((B, N), dtype=np.bool_)

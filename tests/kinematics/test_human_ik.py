@@ -128,6 +128,7 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
         (lambda: torch.diag(torch.tensor([1.0, 1.0, 1.0, 2.0])), "bottom row"),
         (lambda: torch.diag(torch.tensor([1.0, 1.0, -1.0, 1.0])), "reflection"),
         (lambda: torch.eye(4, dtype=torch.int64), "floating-point"),
+        (lambda: torch.eye(4, dtype=torch.float16), "float32 or float64"),
         (lambda: [[1, 0, 0, 0]] * 4, "torch.Tensor"),
     ],
 )
