@@ -47,7 +47,7 @@ class Parameters(NamedTuple):
 
 @njit(cache=True, nogil=True)
 def remainder(x: float) -> float:
-    """x mod 2pi in [0, 2pi) (by floor: fmod is several times slower)."""
+    """x mod 2pi in [0, 2pi)."""
     m = x - TWO_PI * math.floor(x / TWO_PI)
     return m if m < TWO_PI else 0.0
 
