@@ -17,7 +17,7 @@ from kinematics.bodies import human_body
 from kinematics.chain import SerialArm
 from kinematics.se3 import check_transforms, invert
 from kinematics.solution import IKSolution
-from kinematics.srs_ik import SRSGeometry, solutions_per_target, solve, solve_dense, swivel_angle
+from kinematics.srs_ik import SRSGeometry, check_dtype, solutions_per_target, solve, solve_dense, swivel_angle
 from kinematics.urdf import JointSpec, emit_urdf
 
 # Segment lengths as fractions of stature (Drillis and Contini, tabled by Winter).
@@ -162,6 +162,7 @@ class HumanArm(SerialArm):
         is within the joint limits and reaches its target; an unreachable target has no valid solution.
         """
         check_transforms(base_T_palm, "base_T_palm")
+        check_dtype(base_T_palm, "base_T_palm")
         self._solutions_per_target(swivel_samples)
         batch = base_T_palm.shape[:-2]
         base_T_hand = base_T_palm.reshape(-1, 4, 4) @ self._palm_T_hand(base_T_palm.dtype)

@@ -7,28 +7,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from kinematics.compiled import kernel
 
 INFEASIBLE = 10.0  # violation of a branch without a real solution (above any limit violation in radians)
 FEASIBILITY_TOLERANCE = 1e-6  # how far rounding may take a real solution off the reals or past |cos| = 1
 LIMITED = (0, 1, 3, 5)  # pan, lift, elbow flex, wrist flex: the joints whose limits a given roll can violate
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def wrap(angle: float) -> float:
     """An angle in [-pi, pi), as torch's `(angle + pi).remainder(2 pi) - pi`."""
     shifted = angle + math.pi
     return shifted - 2.0 * math.pi * math.floor(shifted / (2.0 * math.pi)) - math.pi
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def _matmul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     for i in range(3):
         for j in range(3):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def _rotation(axis: int, angle: float, out: np.ndarray) -> None:
     """Rotation about x (0), y (1) or z (2) by `angle`, into out [3, 3]."""
     c, s = math.cos(angle), math.sin(angle)
@@ -38,7 +39,7 @@ def _rotation(axis: int, angle: float, out: np.ndarray) -> None:
     out[i, i], out[i, j], out[j, i], out[j, j] = c, -s, s, c
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def branches(d, rotation, roll, lift_offset, upper, fore, limits, q, violation):  # fmt: skip
     """Both branches at roll angles [B, S] for wrist centres d [B, 3] (from the pan joint's origin) and tool
     rotations [B, 3, 3]: writes q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2]

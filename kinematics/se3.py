@@ -78,7 +78,7 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
     if not T.is_floating_point():
         raise PoseError(f"{name}: expected a floating-point tensor, got {T.dtype}")
     # In NumPy: these few operations on a small batch (the usual case) cost ~1 us each there, ~5 us in torch.
-    flat = T.detach().reshape(-1, 4, 4)
+    flat = T.detach().cpu().reshape(-1, 4, 4)
     a = (flat if flat.dtype in (torch.float32, torch.float64) else flat.double()).numpy()
     bad = ~np.isfinite(a).all(axis=(-1, -2))
     if bad.any():
@@ -87,8 +87,9 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
     if bottom.any():
         raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first_np(bottom)}")
     rotation = a[:, :3, :3]
-    orthonormal_error = np.abs(rotation.transpose(0, 2, 1) @ rotation - np.eye(3, dtype=a.dtype)).max(axis=(-1, -2))
-    bad = orthonormal_error > tolerance
+    with np.errstate(over="ignore", invalid="ignore"):  # huge finite entries: reported as not orthonormal below
+        orthonormal_error = np.abs(rotation.transpose(0, 2, 1) @ rotation - np.eye(3, dtype=a.dtype)).max((-1, -2))
+    bad = ~(orthonormal_error <= tolerance)  # NaN (inf - inf) counts as not orthonormal
     if bad.any():
         i = _first_np(bad)
         raise PoseError(f"{name}: rotation is not orthonormal in pose {i} (|R^T R - I| = {orthonormal_error[i]:.3g})")

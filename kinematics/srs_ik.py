@@ -180,8 +180,18 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
     )
 
 
-_POOL: list[tuple[int, int, concurrent.futures.ThreadPoolExecutor]] = []  # (process id, threads, pool)
+_POOL: list[tuple[int, concurrent.futures.ThreadPoolExecutor]] = []  # (threads, pool)
 _POOL_LOCK = threading.Lock()
+
+
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool has no threads here, and its lock may have been held at the fork."""
+    global _POOL_LOCK
+    _POOL_LOCK = threading.Lock()
+    _POOL.clear()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def _parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
@@ -199,13 +209,18 @@ def _parameters_of(
 
 
 def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
-    """A process-wide pool of at least `threads` threads (the kernel releases the GIL); a forked child, which
-    inherits its parent's pool without its threads, makes its own."""
+    """A process-wide pool of at least `threads` threads (the kernel releases the GIL); a forked child makes its
+    own (`_forget_pool`)."""
     with _POOL_LOCK:
-        if not _POOL or _POOL[0][0] != os.getpid() or _POOL[0][1] < threads:
-            pool = concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="srs-ik")
-            _POOL[:] = [(os.getpid(), threads, pool)]
-        return _POOL[0][2]
+        if not _POOL or _POOL[0][0] < threads:
+            _POOL[:] = [(threads, concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="srs-ik"))]
+        return _POOL[0][1]
+
+
+def check_dtype(tensor: torch.Tensor, name: str) -> None:
+    """PoseError naming `name` unless `tensor` is float32 or float64, the dtypes the kernel is compiled for."""
+    if tensor.dtype not in (torch.float32, torch.float64):
+        raise PoseError(f"{name}: expected float32 or float64, got {tensor.dtype}")
 
 
 def _kernel_inputs(
@@ -213,8 +228,9 @@ def _kernel_inputs(
 ) -> tuple[Parameters, np.ndarray, np.ndarray]:
     """The kernel's parameters for the targets' dtype and the targets as contiguous arrays; PoseError for a
     dtype the kernel has no form for."""
-    if base_R_wrist.dtype not in (torch.float32, torch.float64):
-        raise PoseError(f"targets: expected float32 or float64, got {base_R_wrist.dtype}")
+    check_dtype(base_R_wrist, "targets")
+    if base_p_wrist.dtype != base_R_wrist.dtype:
+        raise PoseError(f"targets: rotations are {base_R_wrist.dtype} but centres {base_p_wrist.dtype}")
     parameters = _parameters(geometry, base_R_wrist.dtype)
     return parameters, base_R_wrist.detach().contiguous().numpy(), base_p_wrist.detach().contiguous().numpy()
 

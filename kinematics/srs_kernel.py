@@ -14,7 +14,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from kinematics.compiled import kernel
 
 TWO_PI = 2.0 * math.pi
 ARCS = 25  # 0 and the two roots of each of the 12 limit sinusoids
@@ -45,14 +46,14 @@ class Parameters(NamedTuple):
     eps: float
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def remainder(x: float) -> float:
     """x mod 2pi in [0, 2pi)."""
     m = x - TWO_PI * math.floor(x / TWO_PI)
     return m if m < TWO_PI else 0.0
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def shoulder_euler(r: np.ndarray) -> tuple[float, float, float]:
     """Euler Y-X-Z angles of a rotation [3, 3] with cos(beta) >= 0; alpha -/+ gamma from sums and differences
     of entries that stay well conditioned near the gimbal lock, where gamma is set to 0."""
@@ -72,7 +73,7 @@ def shoulder_euler(r: np.ndarray) -> tuple[float, float, float]:
     return alpha, beta, gamma
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def wrist_euler(r: np.ndarray) -> tuple[float, float, float]:
     """Euler Z-X-Y angles of a rotation [3, 3] with cos(b) >= 0."""
     return (
@@ -82,7 +83,7 @@ def wrist_euler(r: np.ndarray) -> tuple[float, float, float]:
     )
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def other_branch(e0: float, e1: float, e2: float, flip: bool) -> tuple[float, float, float]:
     """The second Euler triple of the same rotation, (e0 + pi, pi - e1, e2 + pi), where `flip` (both sequences:
     Ry(pi) Rx(pi - b) Rz(pi) = Rz(pi) Rx(pi - b) Ry(pi) = Rx(b))."""
@@ -91,7 +92,7 @@ def other_branch(e0: float, e1: float, e2: float, flip: bool) -> tuple[float, fl
     return e0, e1, e2
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def elbow_angle(distance_sq: float, upper: float, fore: float, eps: float) -> tuple[float, bool]:
     """Elbow flexion in [0, pi] from the squared shoulder-wrist distance (atan2 form, stable when straight), and
     whether the distance is reachable at all."""
@@ -102,7 +103,7 @@ def elbow_angle(distance_sq: float, upper: float, fore: float, eps: float) -> tu
     return math.atan2(sine, distance_sq - upper**2 - fore**2), outer >= -slack and inner >= -slack
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.ndarray, bend: float, eps: float):
     """Two necessary tests of a wrist frame (rotation R [3, 3], centre p [3]): the elbow can make the
     shoulder-wrist distance within its limits, and (where `bend` applies) the hand can bend as far from some forearm
@@ -126,7 +127,7 @@ def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.n
     return closest >= bend - 1e3 * eps
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _group_ok(values: np.ndarray, first: int, group: int, flip: int, wide, middle_sine, intervals, count):
     """Whether a group's Euler angles on one branch are within their limits at one arc, from the values of its
     six limit sinusoids (`values[first:first + 6]`: angle 0 low, high, angle 1 low, high, angle 2 low, high).
@@ -148,7 +149,7 @@ def _group_ok(values: np.ndarray, first: int, group: int, flip: int, wide, middl
     return False
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
     """Joint values of one group from its Euler angles, shifted by multiples of 2pi into [low, low + 2pi) and
     clamped into the limits (written to out[joint0:joint0 + 3]); whether all lie within them (up to
@@ -163,7 +164,7 @@ def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
     return inside
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt: skip
     """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and its
     roots in [0, 2pi) into cuts[first] and cuts[second] (both 0 where it has none)."""
@@ -184,7 +185,7 @@ def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt:
         cuts[first], cuts[second] = 0.0, 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@kernel(inline=True)
 def _sort(values, n):  # fmt: skip
     """Insertion sort of values[:n] in place (n <= 25)."""
     for i in range(1, n):
@@ -195,7 +196,7 @@ def _sort(values, n):  # fmt: skip
         values[j + 1] = value
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, intervals, count):  # fmt: skip
     """Whether a group's joints are within their limits on some branch at some swivel angle, from its own
     sorted cuts[:n] (0 first): tested at the midpoint of each arc between them."""
@@ -215,7 +216,7 @@ def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, 
     return False
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
     """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
     for row in range(3):
@@ -227,7 +228,7 @@ def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
             )
 
 
-@njit(cache=True, nogil=True)
+@kernel()
 def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, wide, middle_sine, branches,
                 intervals, interval_count, bend, eps, dense, found, q, valid, swivel, step):  # fmt: skip
     """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the

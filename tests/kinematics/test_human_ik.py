@@ -129,9 +129,11 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
         (lambda: torch.diag(torch.tensor([1.0, 1.0, -1.0, 1.0])), "reflection"),
         (lambda: torch.eye(4, dtype=torch.int64), "floating-point"),
         (lambda: torch.eye(4, dtype=torch.float16), "float32 or float64"),
+        (lambda: torch.diag(torch.tensor([1e20, 1.0, 1.0, 1.0])), "not orthonormal"),
         (lambda: [[1, 0, 0, 0]] * 4, "torch.Tensor"),
     ],
 )
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # a clear PoseError, not NumPy's overflow warnings
 def test_bad_targets_are_rejected_with_the_problem_named(right_arm, make, message):
     with pytest.raises(PoseError, match=message):
         right_arm.inverse(make())

@@ -1,0 +1,42 @@
+"""The compiled kernels' decorator: cached on disk where Numba can write a cache, compiled in memory where it
+cannot, rather than failing at import."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PROBE = """
+from kinematics import srs_kernel
+print(type(srs_kernel.solve_range._cache).__name__, srs_kernel.remainder(7.0))
+"""
+
+
+class NoWritableCache:
+    """A Numba cache locator that finds no writable location, as every one of Numba's does in a read-only
+    container without a home (named by NUMBA_CACHE_LOCATOR_CLASSES in the child below)."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        return None
+
+
+def probe(**environment: str) -> list[str]:
+    env = {key: value for key, value in os.environ.items() if not key.startswith("NUMBA_")}
+    completed = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        cwd=ROOT,
+        env=env | {"PYTHONPATH": str(ROOT)} | environment,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert completed.returncode == 0, completed.stderr
+    return completed.stdout.split()
+
+
+def test_the_kernels_are_cached_where_numba_can_write_and_compiled_in_memory_where_it_cannot():
+    assert probe()[0] == "FunctionCache"
+    cache, value = probe(NUMBA_CACHE_LOCATOR_CLASSES="tests.kinematics.test_compiled.NoWritableCache")
+    assert cache == "NullCache" and abs(float(value) - (7.0 - 2 * 3.141592653589793)) < 1e-12
