@@ -105,7 +105,7 @@ def _branches(
     arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, roll: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Both branches at roll angles [B, S] for wrist centres d [B, 3] and tool rotations [B, 3, 3]:
-    q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2] (`INFEASIBLE` and more where the
+    q [B, S, 2, 7] and each solution's largest limit violation [B, S, 2] (`pr2_kernel.INFEASIBLE` and more where the
     branch has no real solution), by the compiled kernel of `kinematics.pr2_kernel`."""
     B, S = roll.shape
     q = np.empty((B, S, 2, 7))
@@ -155,7 +155,3 @@ def _refine(
             torch.where(keep, f_left, f_new),
         )
     return best_q, best_f
-
-
-def _wrap(angle: torch.Tensor) -> torch.Tensor:
-    return (angle + math.pi).remainder(2 * math.pi) - math.pi

@@ -103,6 +103,14 @@ def elbow_angle(distance_sq: float, upper: float, fore: float, eps: float) -> tu
     return math.atan2(sine, distance_sq - upper**2 - fore**2), outer >= -slack and inner >= -slack
 
 
+@kernel(inline=True)
+def _elbow_circle(d: float, upper: float, fore: float) -> tuple[float, float]:
+    """The elbow's circle for a shoulder-wrist distance d: its centre's distance h along the shoulder-wrist line
+    and its radius r."""
+    h = (upper**2 + d * d - fore**2) / (2.0 * d)
+    return h, math.sqrt(max(upper**2 - h * h, 0.0))
+
+
 @kernel()
 def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.ndarray, bend: float, eps: float):
     """Two necessary tests of a wrist frame (rotation R [3, 3], centre p [3]): the elbow can make the
@@ -120,8 +128,7 @@ def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.n
     if bend == NO_BEND_TEST:
         return True
     d = max(math.sqrt(distance_sq), TINY)
-    h = (upper**2 + d * d - fore**2) / (2.0 * d)
-    r = math.sqrt(max(upper**2 - h * h, 0.0))
+    h, r = _elbow_circle(d, upper, fore)
     along = -(R[0, 2] * p[0] + R[1, 2] * p[1] + R[2, 2] * p[2]) / d  # g.u
     closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
     return closest >= bend - 1e3 * eps
@@ -275,8 +282,7 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
         norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
         n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
         m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
-        h = (upper**2 + d * d - fore**2) / (2.0 * d)
-        r = math.sqrt(max(upper**2 - h * h, 0.0))
+        h, r = _elbow_circle(d, upper, fore)
         # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
         # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
         ref[0, 0], ref[1, 0], ref[2, 0] = (
