@@ -14,6 +14,7 @@ grasp's exact least cost (the best any bound could do).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 
@@ -21,14 +22,10 @@ import torch
 
 from kinematics.se3 import invert
 from service.core.costs import WeightedDistance
+from service.core.masking import cost_bounds
 from service.core.planner import search, select
 from service.runtime.problems import build_problem, region
 from service.wire import PlanRequest
-
-
-def candidate_bounds(contribution: torch.Tensor, free: torch.Tensor) -> torch.Tensor:
-    """[P, R]: the least over the free grasps (free [K, R]) of each (pose, grasp) contribution [P, K]."""
-    return torch.stack([torch.where(free[:, r], contribution, torch.inf).amin(-1) for r in range(free.shape[1])], -1)
 
 
 def main() -> None:
@@ -65,11 +62,14 @@ def main() -> None:
     for metric in args.metrics:
         selection = select(problem, scored, metric, request.top_k)
         kth = float(getattr(selection.ranked[-1].detail.metrics, metric).flatten()[0])
-        goal = getattr(scored.goals.costs, metric)
         rows = {}
         for name, least in (("elbow_bound", elbow_bound), ("exact_least", scored.hand.least)):
-            per_pose = candidate_bounds(torch.where(feasible, least + goal, torch.inf), scored.grasps.free).amin(-1)
-            kept = per_pose <= kth
+            # The planner's own bound on a candidate's cost from its grasps' least costs, with the bound for them.
+            hand = dataclasses.replace(scored.hand, least=torch.where(feasible, least, torch.inf))
+            below = math.nextafter(kth, math.inf)  # at most the top_k-th score
+            candidates, _ = cost_bounds(hand, scored.grasps.free, scored.goals.costs, metric, below)
+            kept = torch.zeros(scored.poses.shape[0], dtype=torch.bool)
+            kept[candidates // len(scored.grasps.robot)] = True
             rows[name] = {
                 "poses_kept": int(kept.sum()),
                 "feasible_targets_kept": int(feasible[kept].sum()),
