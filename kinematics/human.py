@@ -15,7 +15,7 @@ import torch
 
 from kinematics.bodies import human_body
 from kinematics.chain import SerialArm
-from kinematics.se3 import check_transforms, invert
+from kinematics.se3 import check_transforms, compose, invert
 from kinematics.solution import IKSolution
 from kinematics.srs_ik import SRSGeometry, check_dtype, solutions_per_target, solve, solve_dense, swivel_angle
 from kinematics.urdf import JointSpec, emit_urdf
@@ -154,18 +154,21 @@ class HumanArm(SerialArm):
         if (self.weights < 0).any():
             raise ValueError("weights: cost weights must be non-negative")
 
-    def inverse(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> IKSolution:
+    def inverse(
+        self, base_T_palm: torch.Tensor, swivel_samples: int = 16, dtype: torch.dtype | None = None
+    ) -> IKSolution:
         """Closed-form IK of palm poses [..., 4, 4] in the shoulder frame: q [..., N, 7], valid [..., N], and each
         solution's swivel angle and swivel sample spacing [..., N] (zero for a target without a solution).
 
         N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
-        is within the joint limits and reaches its target; an unreachable target has no valid solution.
+        is within the joint limits and reaches its target; an unreachable target has no valid solution. `dtype`
+        is the IK's (the poses' by default): the hand frames are made in the poses' dtype and rounded to it once.
         """
         check_transforms(base_T_palm, "base_T_palm")
         check_dtype(base_T_palm, "base_T_palm")
         self._solutions_per_target(swivel_samples)
         batch = base_T_palm.shape[:-2]
-        base_T_hand = base_T_palm.reshape(-1, 4, 4) @ self._palm_T_hand(base_T_palm.dtype)
+        base_T_hand = self._hand_frames(base_T_palm.reshape(-1, 4, 4), dtype)
         solution = solve_dense(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
         assert solution.swivel is not None and solution.swivel_step is not None  # the closed form gives both
         N = solution.valid.shape[-1]
@@ -176,7 +179,9 @@ class HumanArm(SerialArm):
             swivel_step=solution.swivel_step.reshape(*batch, N),
         )
 
-    def inverse_solvable(self, base_T_palm: torch.Tensor, swivel_samples: int = 16) -> tuple[torch.Tensor, IKSolution]:
+    def inverse_solvable(
+        self, base_T_palm: torch.Tensor, swivel_samples: int = 16, dtype: torch.dtype | None = None
+    ) -> tuple[torch.Tensor, IKSolution]:
         """`inverse` of palm poses [B, 4, 4], kept for the targets that have a solution only: their indices [M]
         and their solutions [M, N]; every other target has none. A plan's targets are mostly out of reach or of
         the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result.
@@ -184,11 +189,20 @@ class HumanArm(SerialArm):
         The poses are not checked (a planner's are products of checked object poses and grasps: checking each
         of them cost a fifth of the IK); `inverse` checks its own."""
         self._solutions_per_target(swivel_samples)
-        base_T_hand = base_T_palm @ self._palm_T_hand(base_T_palm.dtype)
+        base_T_hand = self._hand_frames(base_T_palm, dtype)
         return solve(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
 
-    def _palm_T_hand(self, dtype: torch.dtype) -> torch.Tensor:
-        """The hand frame in the palm frame, in `dtype` (made once per dtype)."""
+    def _hand_frames(self, base_T_palm: torch.Tensor, dtype: torch.dtype | None) -> torch.Tensor:
+        """Hand frames [B, 4, 4] of palm poses [B, 4, 4], made in their dtype (`compose`, as
+        `kinematics.srs_sums.target_sums` makes them) and rounded to `dtype` (if given)."""
+        base_T_hand = compose(base_T_palm, self.palm_T_hand(base_T_palm.dtype))
+        if dtype is not None:
+            check_dtype(torch.empty(0, dtype=dtype), "dtype")
+            base_T_hand = base_T_hand.to(dtype)
+        return base_T_hand
+
+    def palm_T_hand(self, dtype: torch.dtype) -> torch.Tensor:
+        """The hand frame (the closed form's wrist frame) in the palm frame, in `dtype` (made once per dtype)."""
         if dtype not in self._palm_T_hand_by_dtype:
             self._palm_T_hand_by_dtype[dtype] = invert(self.hand_T_palm.to(dtype))
         return self._palm_T_hand_by_dtype[dtype]

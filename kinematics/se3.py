@@ -38,6 +38,16 @@ def make_transform(rotation: torch.Tensor, translation: torch.Tensor) -> torch.T
     return out
 
 
+def compose(a_T_b: torch.Tensor, b_T_c: torch.Tensor) -> torch.Tensor:
+    """`a_T_b @ b_T_c` [..., 4, 4] (broadcast), each entry summed over the inner index in order with one rounding
+    per operation, as the compiled kernels compose transforms (`kinematics.srs_sums`): `@` may sum in another
+    order or fuse, by batch size, so that the same product made here and there would differ by an ulp."""
+    out = a_T_b[..., :, 0:1] * b_T_c[..., 0:1, :]
+    for inner in range(1, 4):
+        out = out + a_T_b[..., :, inner : inner + 1] * b_T_c[..., inner : inner + 1, :]
+    return out
+
+
 def invert(a_T_b: torch.Tensor) -> torch.Tensor:
     """Inverse of rigid transforms [..., 4, 4]: returns b_T_a."""
     rotation = a_T_b[..., :3, :3].transpose(-1, -2)

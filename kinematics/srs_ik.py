@@ -194,7 +194,7 @@ def _forget_pool() -> None:
 os.register_at_fork(after_in_child=_forget_pool)
 
 
-def _parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
+def parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
     """`kernel_parameters`, made once per arm and dtype (the last 64, as personalised arms come and go)."""
     limits = tuple(geometry.limits.flatten().tolist())
     return _parameters_of(geometry.upper, geometry.fore, geometry.signs, limits, dtype)
@@ -231,16 +231,19 @@ def _kernel_inputs(
     check_dtype(base_R_wrist, "targets")
     if base_p_wrist.dtype != base_R_wrist.dtype:
         raise PoseError(f"targets: rotations are {base_R_wrist.dtype} but centres {base_p_wrist.dtype}")
-    parameters = _parameters(geometry, base_R_wrist.dtype)
-    return parameters, base_R_wrist.detach().contiguous().numpy(), base_p_wrist.detach().contiguous().numpy()
+    rotations, centres = (t.detach().contiguous().numpy() for t in (base_R_wrist, base_p_wrist))
+    return parameters(geometry, base_R_wrist.dtype), rotations, centres
 
 
-def _run_parts(B: int, run: Callable[[int], T]) -> list[T]:
-    """`run(start)` for each part of `PART` targets of a batch of B, on torch's intra-op thread count of threads
-    (the kernel releases the GIL), in order; the results do not depend on the split."""
+def run_parts(B: int, run: Callable[[int, int], T]) -> list[T]:
+    """`run(start, stop)` for each part of `PART` targets of a batch of B, on torch's intra-op thread count of
+    threads (the kernels release the GIL), in order; the results do not depend on the split."""
     starts = range(0, max(B, 1), PART)
+    stops = [min(start + PART, B) for start in starts]
     threads = min(torch.get_num_threads(), len(starts))
-    return list(_pool(threads).map(run, starts)) if threads > 1 else [run(start) for start in starts]
+    if threads > 1:
+        return list(_pool(threads).map(run, starts, stops))
+    return [run(start, stop) for start, stop in zip(starts, stops, strict=True)]
 
 
 def solve(
@@ -254,8 +257,7 @@ def solve(
     parameters, rotations, centres = _kernel_inputs(base_R_wrist, base_p_wrist, geometry)
     B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
 
-    def run(start: int) -> tuple[np.ndarray, ...]:
-        stop = min(start + PART, B)
+    def run(start: int, stop: int) -> tuple[np.ndarray, ...]:
         # Rows are written only for targets with a feasible arc: np.empty's untouched pages cost no memory.
         found = np.empty(stop - start, dtype=np.int64)
         q = np.empty((stop - start, N, 7), dtype=dtype)
@@ -266,7 +268,7 @@ def solve(
         )
         return found[:count], q[:count], valid[:count], swivel[:count], step[:count]
 
-    parts = _run_parts(B, run)
+    parts = run_parts(B, run)
     found, q, valid, swivel, step = (torch.from_numpy(np.concatenate(arrays)) for arrays in zip(*parts, strict=True))
     return found, IKSolution(q=q, valid=valid, swivel=swivel, swivel_step=step)
 
@@ -282,12 +284,11 @@ def solve_dense(
     q, valid = np.zeros((B, N, 7), dtype=dtype), np.zeros((B, N), dtype=np.bool_)
     swivel, step = np.zeros((B, N), dtype=dtype), np.zeros((B, N), dtype=dtype)
 
-    def run(start: int) -> None:
-        found = np.empty(min(start + PART, B) - start, dtype=np.int64)
-        stop = start + found.shape[0]
+    def run(start: int, stop: int) -> None:
+        found = np.empty(stop - start, dtype=np.int64)
         solve_range(rotations, centres, start, stop, swivel_samples, *parameters, True, found, q, valid, swivel, step)
 
-    _run_parts(B, run)
+    run_parts(B, run)
     return IKSolution(*(torch.from_numpy(array) for array in (q, valid, swivel, step)))
 
 

@@ -236,6 +236,194 @@ def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
 
 
 @kernel()
+def workspace():
+    """Scratch arrays for `solve_target`, one set per range of targets (allocating them per target would cost
+    more than most targets' whole test)."""
+    return (
+        np.empty((3, 3)),  # the shoulder rotation at psi = 0
+        np.empty((2, 3, 3, 3)),  # each group's rotation as (sin psi, cos psi, 1) coefficients
+        np.empty((12, 3)),  # the limit sinusoids
+        np.empty(ARCS),  # the cuts
+        np.empty(ARCS),  # the arcs' lengths
+        np.empty(12),  # the sinusoids' values at an arc's midpoint
+        np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
+        np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
+        np.empty(ARCS),  # each arc's share of the samples
+        np.empty(ARCS),  # their running sum
+        np.empty((3, 3)),  # a group's rotation
+        np.empty(7),  # one configuration
+    )
+
+
+@kernel()
+def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
+                 interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
+    """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame: whether it has a
+    feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs x
+    `samples`; left as they are where it has none). `work` is a `workspace()`."""
+    ref, coefficients, sinusoids, cuts, lengths_of_arcs, values, ok, feasible, share, cumulative, rotation, joints = (
+        work
+    )
+    upper, fore = lengths[0], lengths[1]
+    tolerance = 10.0 * math.pi * eps
+    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
+    if not within_reach(R, p, lengths, limits, bend, eps):
+        return False
+    distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+    elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
+
+    # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
+    # is vertical), m = u x n; the elbow circle's centre h u and radius r.
+    d = max(math.sqrt(distance_sq), TINY)
+    u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
+    n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
+    if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
+        n0, n1, n2 = -1.0 + u0 * u0, u0 * u1, u0 * u2  # (-1, 0, 0) - ((-1, 0, 0).u) u
+    norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+    m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
+    h, r = _elbow_circle(d, upper, fore)
+    # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
+    # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
+    ref[0, 0], ref[1, 0], ref[2, 0] = (
+        (r * u0 - h * n0) / upper,
+        (r * u1 - h * n1) / upper,
+        (r * u2 - h * n2) / upper,
+    )
+    ref[0, 1], ref[1, 1], ref[2, 1] = m0, m1, m2
+    ref[0, 2], ref[1, 2], ref[2, 2] = (
+        -(h * u0 + r * n0) / upper,
+        -(h * u1 + r * n1) / upper,
+        -(h * u2 + r * n2) / upper,
+    )
+    # Rot(u, psi) ref = K ref sin psi - K K ref cos psi + (ref + K K ref) (Rodrigues, K = [u]x).
+    for j in range(3):
+        k0 = -u2 * ref[1, j] + u1 * ref[2, j]
+        k1 = u2 * ref[0, j] - u0 * ref[2, j]
+        k2 = -u1 * ref[0, j] + u0 * ref[1, j]
+        kk0, kk1, kk2 = -u2 * k1 + u1 * k2, u2 * k0 - u0 * k2, -u1 * k0 + u0 * k1
+        for i, (k, kk) in enumerate(((k0, kk0), (k1, kk1), (k2, kk2))):
+            coefficients[0, i, j, 0] = k
+            coefficients[0, i, j, 1] = -kk
+            coefficients[0, i, j, 2] = ref[i, j] + kk
+    # R47(psi) = R34^T R03(psi)^T R07 with R34^T = Ry(elbow): affine in the same basis.
+    c_e, s_e = math.cos(elbow), math.sin(elbow)
+    for c in range(3):
+        for i in range(3):
+            for j in range(3):
+                rotation[i, j] = (
+                    coefficients[0, 0, i, c] * R[0, j]
+                    + coefficients[0, 1, i, c] * R[1, j]
+                    + coefficients[0, 2, i, c] * R[2, j]
+                )  # (R03^T R07)[i, j]
+        for j in range(3):
+            coefficients[1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
+            coefficients[1, 1, j, c] = rotation[1, j]
+            coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
+
+    # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
+    # are 0, giving empty arcs), sort the cuts, and test each arc at its midpoint, per group and branch.
+    # The wrist's own cuts first: most targets that reach this far have no swivel angle at which the wrist
+    # is within its limits (feasibility is constant between consecutive cuts of a group), and stop here.
+    cuts[0] = 0.0
+    for k in range(6, 12):
+        _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
+    _sort(cuts, 13)
+    if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count):
+        return False
+    for k in range(6):
+        _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
+    _sort(cuts, ARCS)
+    for m in range(ARCS):
+        end = cuts[m + 1] if m + 1 < ARCS else TWO_PI
+        lengths_of_arcs[m] = end - cuts[m]
+        ok[:, :, m] = False
+        if lengths_of_arcs[m] <= 0.0:  # a repeated cut (missing roots are all 0)
+            continue
+        middle = (cuts[m] + end) / 2.0
+        sin_middle, cos_middle = math.sin(middle), math.cos(middle)
+        for group in range(2):  # the wrist only where a shoulder branch is within its limits
+            if group == 1 and not (ok[0, 0, m] or ok[0, 1, m]):
+                break
+            for k in range(6 * group, 6 * group + 6):
+                values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
+            for slot in range(2):
+                if branches[group, slot] >= 0:
+                    ok[group, slot, m] = _group_ok(
+                        values,
+                        6 * group,
+                        group,
+                        branches[group, slot],
+                        wide,
+                        middle_sine,
+                        intervals,
+                        interval_count,
+                    )
+    any_feasible = False
+    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        if branches[0, i] < 0 or branches[1, j] < 0:
+            continue
+        for m in range(ARCS):
+            any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
+    if not any_feasible:
+        return False
+
+    # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
+    # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
+    combo = -1
+    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        if branches[0, i] < 0 or branches[1, j] < 0:
+            continue
+        combo += 1
+        intervals_here, total = 0, 0.0
+        for m in range(ARCS):
+            feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
+        for m in range(ARCS):
+            if feasible[m]:
+                total += lengths_of_arcs[m]
+                if not feasible[m - 1]:  # m - 1 = -1 wraps to the last arc
+                    intervals_here += 1
+        bonus = total / max(samples - intervals_here, 1) if intervals_here < samples else 0.0
+        running = 0.0
+        for m in range(ARCS):
+            share[m] = (lengths_of_arcs[m] if feasible[m] else 0.0) + (
+                bonus if feasible[m] and not feasible[m - 1] else 0.0
+            )
+            running += share[m]
+            cumulative[m] = running
+        spacing = cumulative[ARCS - 1] / samples
+        live = total > 0.0
+        for s in range(samples):
+            n = combo * samples + s
+            target = (s + 0.5) * spacing
+            segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc
+            while segment < ARCS - 1 and cumulative[segment] <= target:
+                segment += 1
+            fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
+            psi = cuts[segment] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
+            swivel[n] = psi
+            step[n] = spacing
+            if not live:  # no feasible arc on this branch pair: no solution, zero configurations
+                q[n, :] = 0.0
+                valid[n] = False
+                continue
+            sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+            _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
+            e0, e1, e2 = shoulder_euler(rotation)
+            e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
+            inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
+            _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
+            e0, e1, e2 = wrist_euler(rotation)
+            e0, e1, e2 = other_branch(e0, e1, e2, branches[1, j] == 1)
+            inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
+            joints[3] = min(max(elbow, elbow_low), elbow_high)
+            for k in range(7):
+                q[n, k] = joints[k]
+            valid[n] = inside and feasible[segment]
+    return True
+
+
+@kernel()
 def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, wide, middle_sine, branches,
                 intervals, interval_count, bend, eps, dense, found, q, valid, swivel, step):  # fmt: skip
     """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the
@@ -243,178 +431,18 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
     returns how many; every other target has no solution. Their solutions go into q [., N, 7], valid, swivel
     and step [., N] (N = branch pairs x `samples`): row b of [B, ...] arrays where `dense` (the other rows are
     left as they are), else in order from row 0."""
-    upper, fore = lengths[0], lengths[1]
-    tolerance = 10.0 * math.pi * eps
-    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
-    combos = [(i, j) for i in range(2) for j in range(2) if branches[0, i] >= 0 and branches[1, j] >= 0]
+    work = workspace()
     R = np.empty((3, 3))
     p = np.empty(3)
-    ref = np.empty((3, 3))
-    coefficients = np.empty((2, 3, 3, 3))  # group, row, col, (sin, cos, 1)
-    sinusoids = np.empty((12, 3))
-    cuts = np.empty(ARCS)
-    lengths_of_arcs = np.empty(ARCS)
-    values = np.empty(12)
-    ok = np.empty((2, 2, ARCS), dtype=np.bool_)
-    feasible = np.empty(ARCS, dtype=np.bool_)
-    share = np.empty(ARCS)
-    cumulative = np.empty(ARCS)
-    rotation = np.empty((3, 3))
-    joints = np.empty(7)
     count = 0
     for b in range(start, stop):
         for i in range(3):
             p[i] = p_all[b, i]
             for j in range(3):
                 R[i, j] = R_all[b, i, j]
-        if not within_reach(R, p, lengths, limits, bend, eps):
-            continue
-        distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
-        elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
-
-        # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
-        # is vertical), m = u x n; the elbow circle's centre h u and radius r.
-        d = max(math.sqrt(distance_sq), TINY)
-        u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
-        n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
-        if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
-            n0, n1, n2 = -1.0 + u0 * u0, u0 * u1, u0 * u2  # (-1, 0, 0) - ((-1, 0, 0).u) u
-        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
-        m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
-        h, r = _elbow_circle(d, upper, fore)
-        # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
-        # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
-        ref[0, 0], ref[1, 0], ref[2, 0] = (
-            (r * u0 - h * n0) / upper,
-            (r * u1 - h * n1) / upper,
-            (r * u2 - h * n2) / upper,
-        )
-        ref[0, 1], ref[1, 1], ref[2, 1] = m0, m1, m2
-        ref[0, 2], ref[1, 2], ref[2, 2] = (
-            -(h * u0 + r * n0) / upper,
-            -(h * u1 + r * n1) / upper,
-            -(h * u2 + r * n2) / upper,
-        )
-        # Rot(u, psi) ref = K ref sin psi - K K ref cos psi + (ref + K K ref) (Rodrigues, K = [u]x).
-        for j in range(3):
-            k0 = -u2 * ref[1, j] + u1 * ref[2, j]
-            k1 = u2 * ref[0, j] - u0 * ref[2, j]
-            k2 = -u1 * ref[0, j] + u0 * ref[1, j]
-            kk0, kk1, kk2 = -u2 * k1 + u1 * k2, u2 * k0 - u0 * k2, -u1 * k0 + u0 * k1
-            for i, (k, kk) in enumerate(((k0, kk0), (k1, kk1), (k2, kk2))):
-                coefficients[0, i, j, 0] = k
-                coefficients[0, i, j, 1] = -kk
-                coefficients[0, i, j, 2] = ref[i, j] + kk
-        # R47(psi) = R34^T R03(psi)^T R07 with R34^T = Ry(elbow): affine in the same basis.
-        c_e, s_e = math.cos(elbow), math.sin(elbow)
-        for c in range(3):
-            for i in range(3):
-                for j in range(3):
-                    rotation[i, j] = (
-                        coefficients[0, 0, i, c] * R[0, j]
-                        + coefficients[0, 1, i, c] * R[1, j]
-                        + coefficients[0, 2, i, c] * R[2, j]
-                    )  # (R03^T R07)[i, j]
-            for j in range(3):
-                coefficients[1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
-                coefficients[1, 1, j, c] = rotation[1, j]
-                coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
-
-        # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
-        # are 0, giving empty arcs), sort the cuts, and test each arc at its midpoint, per group and branch.
-        # The wrist's own cuts first: most targets that reach this far have no swivel angle at which the wrist
-        # is within its limits (feasibility is constant between consecutive cuts of a group), and stop here.
-        cuts[0] = 0.0
-        for k in range(6, 12):
-            _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
-        _sort(cuts, 13)
-        if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count):
-            continue
-        for k in range(6):
-            _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
-        _sort(cuts, ARCS)
-        for m in range(ARCS):
-            end = cuts[m + 1] if m + 1 < ARCS else TWO_PI
-            lengths_of_arcs[m] = end - cuts[m]
-            ok[:, :, m] = False
-            if lengths_of_arcs[m] <= 0.0:  # a repeated cut (missing roots are all 0)
-                continue
-            middle = (cuts[m] + end) / 2.0
-            sin_middle, cos_middle = math.sin(middle), math.cos(middle)
-            for group in range(2):  # the wrist only where a shoulder branch is within its limits
-                if group == 1 and not (ok[0, 0, m] or ok[0, 1, m]):
-                    break
-                for k in range(6 * group, 6 * group + 6):
-                    values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
-                for slot in range(2):
-                    if branches[group, slot] >= 0:
-                        ok[group, slot, m] = _group_ok(
-                            values,
-                            6 * group,
-                            group,
-                            branches[group, slot],
-                            wide,
-                            middle_sine,
-                            intervals,
-                            interval_count,
-                        )
-        any_feasible = False
-        for i, j in combos:
-            for m in range(ARCS):
-                any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
-        if not any_feasible:
-            continue
-        found[count] = b
         row = b if dense else count
-
-        # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
-        # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
-        for combo, (i, j) in enumerate(combos):
-            intervals_here, total = 0, 0.0
-            for m in range(ARCS):
-                feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
-            for m in range(ARCS):
-                if feasible[m]:
-                    total += lengths_of_arcs[m]
-                    if not feasible[m - 1]:  # m - 1 = -1 wraps to the last arc
-                        intervals_here += 1
-            bonus = total / max(samples - intervals_here, 1) if intervals_here < samples else 0.0
-            running = 0.0
-            for m in range(ARCS):
-                share[m] = (lengths_of_arcs[m] if feasible[m] else 0.0) + (
-                    bonus if feasible[m] and not feasible[m - 1] else 0.0
-                )
-                running += share[m]
-                cumulative[m] = running
-            spacing = cumulative[ARCS - 1] / samples
-            live = total > 0.0
-            for s in range(samples):
-                n = combo * samples + s
-                target = (s + 0.5) * spacing
-                segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc
-                while segment < ARCS - 1 and cumulative[segment] <= target:
-                    segment += 1
-                fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
-                psi = cuts[segment] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
-                swivel[row, n] = psi
-                step[row, n] = spacing
-                if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                    q[row, n, :] = 0.0
-                    valid[row, n] = False
-                    continue
-                sin_psi, cos_psi = math.sin(psi), math.cos(psi)
-                _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
-                e0, e1, e2 = shoulder_euler(rotation)
-                e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
-                inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
-                _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
-                e0, e1, e2 = wrist_euler(rotation)
-                e0, e1, e2 = other_branch(e0, e1, e2, branches[1, j] == 1)
-                inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
-                joints[3] = min(max(elbow, elbow_low), elbow_high)
-                for k in range(7):
-                    q[row, n, k] = joints[k]
-                valid[row, n] = inside and feasible[segment]
-        count += 1
+        if solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
+                        interval_count, bend, eps, work, q[row], valid[row], swivel[row], step[row]):  # fmt: skip
+            found[count] = b
+            count += 1
     return count

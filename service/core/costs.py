@@ -33,8 +33,14 @@ class WeightedDistance:
     scale: float = PAPER_SCALE
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
-        rest, weights = self.rest.to(q.dtype), self.weights.to(q.dtype)
-        return self.scale * ((q - rest).square() * weights).sum(-1).sqrt()
+        """C(q) [...] of configurations [..., 7] of any float dtype, in float64, summed joint by joint in order as
+        the planner's compiled sums sum it (`kinematics.srs_sums`: the same bits), with [...]-sized temporaries."""
+        rest, weights = self.rest.to(torch.float64), self.weights.to(torch.float64)
+        squares = torch.zeros(q.shape[:-1], dtype=torch.float64)
+        for joint in range(q.shape[-1]):
+            difference = q[..., joint].to(torch.float64) - rest[joint]
+            squares = squares + difference * difference * weights[joint]
+        return squares.sqrt() * self.scale
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,18 @@ def reduce_targets(
     return GraspStats(count=count, Z=Z, E=E, S=S, least=least_cost.view(P, K), shift=shift)
 
 
+def shared_shift(
+    count: torch.Tensor, Z: torch.Tensor, E: torch.Tensor, S: torch.Tensor, least: torch.Tensor, lam: float
+) -> GraspStats:
+    """GraspStats [P, K] from sums whose Z and E are shifted by their own least cost (`kinematics.srs_sums`),
+    moved in place to the pose's shift m_p: `exp(-lam (least - m_p))` times (no solution: 0 and 0 already)."""
+    shift = least.amin(-1)
+    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    none = torch.isinf(least)
+    factor = least.masked_fill(none, 0.0).sub_(shift[:, None]).mul_(-lam).exp_().masked_fill_(none, 0.0)
+    return GraspStats(count=count, Z=Z.mul_(factor), E=E.mul_(factor), S=S, least=least, shift=shift)
+
+
 @dataclass
 class GoalCosts:
     """Per human grasp [K]: configurations at the goals, expected goal cost (lam) and mean goal cost (lam = 0),

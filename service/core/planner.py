@@ -18,6 +18,7 @@ from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
 from service.core.collision import robot_clear
 from service.core.conflicts import free_grasps
+from service.core.costs import WeightedDistance
 from service.core.detail import Detail, describe
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet, discretise
@@ -40,6 +41,7 @@ from service.core.problem import (
     solve_goals,
     solve_person,
     solve_person_targets,
+    sum_person,
 )
 from service.core.scene import HandoverRegion
 from service.core.transfer import handover_transfer, with_transfer
@@ -74,29 +76,34 @@ def score_candidates(
     problem: Problem, grasps: Grasps, poses: torch.Tensor, goals: GoalSolutions | None, deadline: float | None = None
 ) -> tuple[CandidateMetrics, GraspStats]:
     """Metrics [P, R] of every handover pose with every robot grasp, and the handover stats [P, K] of each (pose,
-    human grasp) they come from: human IK in chunks of poses, each of at most `IK_SOLUTIONS_PER_CHUNK` solutions (or one
-    pose)."""
+    human grasp) they come from. For the weighted-distance cost, straight from the IK (`sum_person`); for any
+    other cost, or with the transfer (which needs every configuration), human IK in chunks of poses, each of at
+    most `IK_SOLUTIONS_PER_CHUNK` solutions (or one pose)."""
+    transfer = goals is not None and problem.transfer_weight > 0
+    if not transfer and isinstance(problem.cost, WeightedDistance):
+        hand = sum_person(problem, poses, grasps.human.object_T_grasp, deadline)
+        return candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None), hand
     P, K = poses.shape[0], len(grasps.human)
     chunk = per_chunk(K * problem.solutions_per_target)
     count, Z, E, S = (torch.zeros(P, K, dtype=DTYPE) for _ in range(4))
     least = torch.full((P, K), torch.inf, dtype=DTYPE)
     hand = GraspStats(count, Z, E, S, least, shift=torch.zeros(P, dtype=DTYPE))
-    transfer = torch.zeros(P, K, dtype=DTYPE) if goals is not None and problem.transfer_weight > 0 else None
+    transfers = torch.zeros(P, K, dtype=DTYPE) if transfer else None
     for start in range(0, P, chunk):  # each chunk's sums written into `hand` (see `fill`)
         _check(deadline, "scoring candidates")
         rows = slice(start, min(start + chunk, P))
-        if transfer is not None and goals is not None:  # the transfer needs every configuration (service.core.transfer)
+        if transfers is not None and goals is not None:  # it needs every configuration (service.core.transfer)
             solutions = solve_person(problem, poses[rows], grasps.human.object_T_grasp)
             part = reduce_solutions(solutions.cost, solutions.valid, problem.rationality)
-            transfer[rows] = handover_transfer(problem, solutions, goals, part.shift)
+            transfers[rows] = handover_transfer(problem, solutions, goals, part.shift)
         else:
             targets = solve_person_targets(problem, poses[rows], grasps.human.object_T_grasp)
             shape = (rows.stop - start, K)
             part = reduce_targets(targets.cost, targets.valid, targets.target, shape, problem.rationality)
         fill(hand, part, rows)
     metrics = candidate_metrics(hand, grasps.free, goals.costs if goals is not None else None)
-    if transfer is not None:
-        metrics = with_transfer(metrics, hand, transfer, grasps.free, problem.transfer_weight)
+    if transfers is not None:
+        metrics = with_transfer(metrics, hand, transfers, grasps.free, problem.transfer_weight)
     return metrics, hand
 
 

@@ -14,14 +14,16 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
 
 from kinematics import srs_ik
-from kinematics.se3 import invert
-from service.core.costs import CostFunction
+from kinematics.se3 import compose, invert
+from kinematics.srs_sums import TargetSums, target_sums
+from service.core.costs import CostFunction, WeightedDistance
 from service.core.errors import PlanningError, PlanningTimeoutError
 from service.core.grasps import GraspSet
-from service.core.metrics import DTYPE, GoalCosts, goal_costs
+from service.core.metrics import DTYPE, GoalCosts, GraspStats, goal_costs, shared_shift
 from service.core.objects import HandoverObject
 from service.core.regrasp import regrasp_at_best
 from service.core.scene import Person, RobotPlacement
@@ -29,6 +31,7 @@ from service.core.scene import Person, RobotPlacement
 # Human IK solutions per batch (16,384 targets at the default 16 swivel samples, 32 solutions per target): the
 # working memory of a batch is ~110 bytes per solution (IK, cost and reduction in float64; measured), ~60 MB.
 IK_SOLUTIONS_PER_CHUNK = 16384 * 32
+IK_DTYPE = torch.float32  # the person's IK (its hand frames made in float64 and rounded once)
 
 
 def check_deadline(deadline: float | None, stage: str) -> None:
@@ -107,11 +110,15 @@ class Solutions:
 
 
 def solve_person(problem: Problem, world_T_object: torch.Tensor, object_T_palm: torch.Tensor) -> Solutions:
-    """IK of the person's arm for every object pose [P, 4, 4] with every grasp [K, 4, 4] (float32 IK)."""
-    shoulder_T_world = invert(problem.person.world_T_shoulder)
-    shoulder_T_palm = (shoulder_T_world @ world_T_object)[:, None] @ object_T_palm[None]
-    solution = problem.person.arm.inverse(shoulder_T_palm.float(), problem.swivel_samples)
+    """IK of the person's arm for every object pose [P, 4, 4] with every grasp [K, 4, 4] (`IK_DTYPE`)."""
+    shoulder_T_palm = compose(shoulder_T(problem, world_T_object)[:, None], object_T_palm[None])
+    solution = problem.person.arm.inverse(shoulder_T_palm, problem.swivel_samples, IK_DTYPE)
     return Solutions(solution.q, solution.valid, problem.cost(solution.q))
+
+
+def shoulder_T(problem: Problem, world_T_object: torch.Tensor) -> torch.Tensor:
+    """`shoulder_T_object` [P, 4, 4] of object poses [P, 4, 4] (float64)."""
+    return invert(problem.person.world_T_shoulder) @ world_T_object
 
 
 @dataclass
@@ -130,12 +137,40 @@ def solve_person_targets(
 ) -> TargetSolutions:
     """`solve_person` of every object pose [P, 4, 4] with every grasp [K, 4, 4], keeping only the targets that
     may have a solution (most of a plan's are out of the arm's reach or its joint limits)."""
-    shoulder_T_world = invert(problem.person.world_T_shoulder)
-    shoulder_T_palm = (shoulder_T_world @ world_T_object)[:, None] @ object_T_palm[None]
+    shoulder_T_palm = compose(shoulder_T(problem, world_T_object)[:, None], object_T_palm[None])
     target, solution = problem.person.arm.inverse_solvable(
-        shoulder_T_palm.reshape(-1, 4, 4).float(), problem.swivel_samples
+        shoulder_T_palm.reshape(-1, 4, 4), problem.swivel_samples, IK_DTYPE
     )
     return TargetSolutions(target, solution.q, solution.valid, problem.cost(solution.q))
+
+
+def sum_person(
+    problem: Problem, world_T_object: torch.Tensor, object_T_palm: torch.Tensor, deadline: float | None = None
+) -> GraspStats:
+    """The handover stats [P, K] of every object pose [P, 4, 4] with every grasp [K, 4, 4], for a weighted-distance
+    cost, straight from the IK (`kinematics.srs_sums`: no configuration kept, so no chunks); the deadline is
+    checked before each part of the IK's threads (`kinematics.srs_ik.PART` targets). The same sums as
+    `reduce_targets` of `solve_person_targets`."""
+    cost = problem.cost
+    assert isinstance(cost, WeightedDistance)
+    P, K = world_T_object.shape[0], object_T_palm.shape[0]
+    sums = TargetSums(*(np.empty(P * K) for _ in range(5)))
+    finished = target_sums(
+        problem.person.arm,
+        shoulder_T(problem, world_T_object),
+        object_T_palm,
+        problem.swivel_samples,
+        (cost.rest, cost.weights, cost.scale),
+        problem.rationality,
+        IK_DTYPE,
+        range(P * K),
+        sums,
+        cancelled=lambda: deadline is not None and time.perf_counter() > deadline,
+    )
+    if not finished:
+        check_deadline(deadline, "scoring candidates")
+    count, Z, E, S, least = (torch.from_numpy(array).view(P, K) for array in sums)
+    return shared_shift(count, Z, E, S, least, problem.rationality)
 
 
 @dataclass

@@ -20,7 +20,7 @@ from service.core.problem import per_chunk
 from service.runtime.errors import LimitError
 from service.runtime.problems import object_spec
 from service.runtime.settings import LimitSettings, Settings
-from service.wire import EvaluateRequest, ObjectSpec, ProblemSpec, RegionSpec, Resolution, TSRSpec
+from service.wire import EvaluateRequest, ObjectSpec, ProblemSpec, RegionSpec, Resolution, TSRSpec, WeightedDistanceCost
 
 ONE_POSE = RegionSpec(counts=(1, 1, 1), orientations=1)  # the region of an evaluation
 
@@ -32,6 +32,7 @@ BASE_BYTES = 24 * 2**20  # the problem, grids, the PR2's IK batches, the respons
 IK_BATCH_BYTES = 200  # per human IK solution of one batch: the closed form, its cost, the float64 reductions
 GOAL_SOLUTION_BYTES = 40  # per goal IK solution, kept for the whole request (q, valid, cost)
 POSE_GRASP_BYTES = 48  # per (handover pose, human grasp): the reduced sums
+SHIFT_BYTES = 16  # per (handover pose, human grasp) summed straight from the IK: moving the sums to one shift
 CANDIDATE_BYTES = 160  # per candidate: the metrics [P, R], their products and the ranking
 GRASP_PAIR_BYTES = 320  # per (human grasp, robot grasp): the conflict test's sphere distances
 DETAIL_ROW_BYTES = 64  # per configuration of a plan kept in full (q, cost, P(q), its grasp), K x N a plan
@@ -66,6 +67,7 @@ class SearchSize:
     solutions_per_target: int = 0
     ik_solutions: int = 0
     listed_configurations: int = 0
+    summed: bool = False  # the handover IK summed as it is solved (weighted distance, no transfer): no batches
     memory_mb: int = 0
     memory_terms: tuple[tuple[str, int], ...] = ()
 
@@ -93,6 +95,7 @@ def search_size(spec: ProblemSpec, obj: ObjectSpec, region: RegionSpec) -> Searc
         solutions_per_target=N,
         ik_solutions=(poses + goals + described) * human * N,
         listed_configurations=listed,
+        summed=isinstance(spec.cost, WeightedDistanceCost) and spec.transfer_weight == 0,
     )
     terms = memory_terms(size)
     return replace(
@@ -105,13 +108,15 @@ def search_size(spec: ProblemSpec, obj: ObjectSpec, region: RegionSpec) -> Searc
 def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
     """The estimated peak memory of a request, bytes, as what it keeps throughout (the goal IK solutions) and its
     largest phase: the grasp conflicts; human IK (goal IK and scoring in batches of at most
-    `service.core.problem.IK_SOLUTIONS_PER_CHUNK` solutions, one pose or goal at least) beside the per-pose sums;
+    `service.core.problem.IK_SOLUTIONS_PER_CHUNK` solutions, one pose or goal at least; the handover IK in none
+    where it is summed as it is solved) beside the per-pose sums;
     the candidates' metrics and ranking; the plans' detail (one pose's IK each, the configurations each plan
     keeps, one plan's configurations listed at a time; an evaluation lists every configuration)."""
     K, R, P, G, N = size.human_grasps, size.robot_grasps, size.handover_poses, size.goals, size.solutions_per_target
     one_pose = K * N
     chunk = per_chunk(one_pose)
-    batch = max(min(P, chunk), min(G, chunk), 1) * one_pose
+    batch = max(0 if size.summed else min(P, chunk), min(G, chunk), 1) * one_pose
+    sums = (POSE_GRASP_BYTES + (SHIFT_BYTES if size.summed else 0)) * P * K
     if G:
         batch = max(batch, min(K, per_chunk(G * N)) * G * N)  # the goals' costs, in chunks of grasps
     rows = size.listed_configurations or one_pose
@@ -120,7 +125,7 @@ def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
         detail += GOAL_ROW_BYTES * G * one_pose
     phases = [
         ("grasp conflicts", GRASP_PAIR_BYTES * K * R),
-        ("human IK batches", IK_BATCH_BYTES * batch + POSE_GRASP_BYTES * P * K),
+        ("human IK batches", IK_BATCH_BYTES * batch + sums),
         ("candidates", CANDIDATE_BYTES * size.candidates + POSE_GRASP_BYTES * P * K),
         ("plan details" if not size.listed_configurations else "listed configurations", detail),
     ]

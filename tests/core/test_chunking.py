@@ -1,11 +1,11 @@
-"""Human IK in chunks of solutions: every phase's batches stay within `IK_SOLUTIONS_PER_CHUNK` solutions (one
-pose or goal at least), more swivel samples make smaller batches of targets, and the answers do not depend on
-the chunk size.
+"""Human IK in chunks of solutions: every phase that keeps solutions (goal IK, the detail, and the scoring of a
+cost other than the weighted distance) stays within `IK_SOLUTIONS_PER_CHUNK` solutions a batch (one pose or goal
+at least), more swivel samples make smaller batches of targets, and the answers do not depend on the chunk size.
 
 The closed-form IK in float32 rounds a target's solutions differently by up to an ulp (~1e-7 rad) depending on
-the rest of its batch (torch's vectorised kernels), so chunking is shown exact (to 1e-12) with the IK in float64,
-and equal to float32 rounding with the planner's own float32 IK; at 16 swivel samples the default chunks are
-the batches of before (16,384 targets).
+the rest of its batch (torch's vectorised hand frames), so chunking is shown exact (to 1e-12) with the IK in
+float64, and equal to float32 rounding with the planner's own float32 IK; at 16 swivel samples the default chunks
+are the batches of before (16,384 targets).
 """
 
 import dataclasses
@@ -15,11 +15,8 @@ from typing import Any
 import pytest
 import torch
 
-from kinematics.se3 import invert
-from service.core import detail as detail_module
 from service.core import planner
 from service.core import problem as problem_module
-from service.core.problem import Solutions, TargetSolutions
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.problems import build_problem, region
 from service.runtime.responses import plan_response
@@ -41,25 +38,10 @@ CHUNKS = (1, 1000)  # one pose, goal or grasp a batch; a few
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-def solve_person_float64(problem, world_T_object, object_T_palm):
-    """`solve_person` with the IK in float64, whose batch-dependent rounding is ~1e-16."""
-    shoulder_T_palm = (invert(problem.person.world_T_shoulder) @ world_T_object)[:, None] @ object_T_palm[None]
-    solution = problem.person.arm.inverse(shoulder_T_palm, problem.swivel_samples)
-    return Solutions(solution.q, solution.valid, problem.cost(solution.q))
-
-
-def solve_person_targets_float64(problem, world_T_object, object_T_palm):
-    """`solve_person_targets` with the IK in float64."""
-    shoulder_T_palm = (invert(problem.person.world_T_shoulder) @ world_T_object)[:, None] @ object_T_palm[None]
-    target, solution = problem.person.arm.inverse_solvable(shoulder_T_palm.reshape(-1, 4, 4), problem.swivel_samples)
-    return TargetSolutions(target, solution.q, solution.valid, problem.cost(solution.q))
-
-
 @pytest.fixture
 def float64_ik(monkeypatch):
-    for module in (problem_module, detail_module):
-        monkeypatch.setattr(module, "solve_person", solve_person_float64)
-    monkeypatch.setattr(planner, "solve_person_targets", solve_person_targets_float64)
+    """Every phase's human IK in float64, whose batch-dependent rounding is ~1e-16."""
+    monkeypatch.setattr(problem_module, "IK_DTYPE", torch.float64)
 
 
 def tensors(value, prefix=""):
@@ -142,8 +124,12 @@ def test_at_16_swivel_samples_the_chunks_are_the_batches_of_before():
 
 @pytest.mark.parametrize("swivel_samples", [1, 16, 256])
 def test_batches_are_bounded_in_solutions_whatever_the_swivel_samples(swivel_samples, monkeypatch):
+    """With a cost other than the weighted distance, the scoring keeps its batches' solutions (the weighted
+    distance's sums keep none: tests/core/test_sums.py)."""
     request = PlanRequest.model_validate(
-        COARSE | {"object": "mug", "goals": ["shelf_right_upright"] * 9, "swivel_samples": swivel_samples}
+        COARSE
+        | {"object": "mug", "goals": ["shelf_right_upright"] * 9, "swivel_samples": swivel_samples}
+        | {"cost": {"type": "rula"}}
     )
     problem = build_problem(request)
     grasps = planner.discretise_grasps(problem)

@@ -161,8 +161,9 @@ def _peak_mb(job) -> float:
             object="mug", goals=["shelf_right_upright"] * 400, region={"counts": [2, 2, 1], "orientations": 4}, top_k=1
         ),
         EvaluateRequest(object="mug", goals=["shelf_right_upright"] * 10, world_T_object=POSE, object_T_tool=TOOL),
+        PlanRequest(object="mug", region={"counts": [3, 3, 3], "orientations": 128}, top_k=1),
     ],
-    ids=["256 swivel samples", "400 goals", "evaluation"],
+    ids=["256 swivel samples", "400 goals", "evaluation", "1.5 M handover targets summed"],
 )
 def test_the_memory_estimate_bounds_the_peak_memory_of_real_requests(request_, one_torch_thread):
     try:

@@ -1,0 +1,143 @@
+"""The closed form of `kinematics.srs_kernel` reduced, per target, to the sums a Boltzmann choice over a weighted
+joint distance needs, so that no configuration is kept.
+
+A target is (object pose p, grasp k): the hand frame `base_T_object[p] @ object_T_palm[k] @ palm_T_hand`, made
+in float64 as `kinematics.se3.compose` makes it and rounded once to the IK's dtype (as `HumanArm.inverse` rounds
+float64 palm poses), so the same to the bit as the planner's own IK of the same target. Its solutions q (of
+that dtype) cost `C(q) = scale sqrt(sum_i w_i (q_i - rest_i)^2)`, in float64 joint by joint (as
+`service.core.costs.WeightedDistance`), and the target's sums over its valid solutions are their number,
+`Z = sum exp(-lam (C - least))`, `E = sum exp(-lam (C - least)) C`, `S = sum C` and `least = min C` (0, 0, 0, 0
+and inf where it has none): shifted by its own least cost, which a caller moves to any common shift by the
+factor `exp(-lam (least - shift))`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import torch
+
+from kinematics.compiled import kernel
+from kinematics.srs_ik import parameters, run_parts, solutions_per_target
+from kinematics.srs_kernel import solve_target, workspace
+
+if TYPE_CHECKING:
+    from kinematics.human import HumanArm
+
+
+class TargetSums(NamedTuple):
+    """Per target, flat (p * K + k) float64 arrays [P * K]: how many valid solutions it has, and their Z, E, S and
+    least cost (see the module's docstring)."""
+
+    solutions: np.ndarray
+    Z: np.ndarray
+    E: np.ndarray
+    S: np.ndarray
+    least: np.ndarray
+
+
+@kernel()
+def _product(A, B, out):
+    """out [3, 4] = the top three rows of A @ B for 4 x 4 rigid transforms, each entry summed in the order of the
+    inner index (as `kinematics.se3.compose`)."""
+    for i in range(3):
+        for j in range(4):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j] + A[i, 3] * B[3, j]
+
+
+@kernel()
+def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, lengths, signs, limits, rows, wide,
+               middle_sine, branches, intervals, interval_count, bend, eps, rest, weights, scale, lam, rounded, q,
+               valid, swivel, step, solutions, Z, E, S, least):  # fmt: skip
+    """Sums of targets `start:stop` (b = p * K + k) into solutions, Z, E, S and least [P * K]. `rounded` [3, 4],
+    q [N, 7], valid, swivel and step [N] are one target's scratch, of the IK's dtype."""
+    K = object_T_palm.shape[0]
+    N = valid.shape[0]
+    work = workspace()
+    base_T_palm = np.empty((4, 4))
+    base_T_palm[3, 0], base_T_palm[3, 1], base_T_palm[3, 2], base_T_palm[3, 3] = 0.0, 0.0, 0.0, 1.0
+    base_T_hand = np.empty((3, 4))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    cost = np.empty(N)
+    for b in range(start, stop):
+        _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
+        _product(base_T_palm, palm_T_hand, base_T_hand)
+        for i in range(3):
+            for j in range(4):
+                rounded[i, j] = base_T_hand[i, j]
+            p[i] = rounded[i, 3]
+            for j in range(3):
+                R[i, j] = rounded[i, j]
+        solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
+        if not solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
+                            interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
+            continue
+        low, found, total = math.inf, 0, 0.0
+        for n in range(N):
+            if valid[n]:
+                squares = 0.0
+                for j in range(7):
+                    difference = float(q[n, j]) - rest[j]
+                    squares += difference * difference * weights[j]
+                cost[n] = scale * math.sqrt(squares)
+                low = min(low, cost[n])
+                found += 1
+                total += cost[n]
+        if not found:
+            continue
+        weight_sum, weighted = 0.0, 0.0
+        for n in range(N):
+            if valid[n]:
+                weight = math.exp(-lam * (cost[n] - low))
+                weight_sum += weight
+                weighted += weight * cost[n]
+        solutions[b], Z[b], E[b], S[b], least[b] = float(found), weight_sum, weighted, total, low
+
+
+def target_sums(
+    arm: HumanArm,
+    base_T_object: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    swivel_samples: int,
+    cost: tuple[torch.Tensor, torch.Tensor, float],
+    lam: float,
+    dtype: torch.dtype,
+    targets: range,
+    out: TargetSums,
+    cancelled: Callable[[], bool] | None = None,
+) -> bool:
+    """The sums of the IK solutions of `targets` (a range of p * K + k: object pose [P, 4, 4] p, in the arm's
+    base frame, with palm grasp [K, 4, 4] k, float64) of `arm` into `out`, keeping no configuration; each
+    target's solutions are those `arm.inverse` gives its palm pose `compose(base_T_object[p], object_T_palm[k])`
+    in `dtype`. `cost` is (rest [7], weights [7], scale). On torch's intra-op thread count of threads; the results
+    do not depend on the split. `cancelled` is asked before each part of `kinematics.srs_ik.PART` targets: once it
+    answers True the rest are left, and this returns False. The poses are not checked (as
+    `HumanArm.inverse_solvable`)."""
+    if not isinstance(swivel_samples, int) or swivel_samples < 1:
+        raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
+    geometry = arm.geometry
+    params = parameters(geometry, dtype)
+    transforms = (base_T_object, object_T_palm, arm.palm_T_hand(torch.float64))
+    arrays = [t.detach().to(torch.float64).contiguous().numpy() for t in transforms]
+    rest, weights = (t.detach().to(torch.float64).contiguous().numpy() for t in cost[:2])
+    N, numpy_dtype = solutions_per_target(geometry, swivel_samples), torch.empty(0, dtype=dtype).numpy().dtype
+
+    def run(offset: int, end: int) -> bool:
+        if cancelled is not None and cancelled():
+            return False
+        scratch = (
+            np.empty((3, 4), numpy_dtype),
+            np.empty((N, 7), numpy_dtype),
+            np.empty(N, np.bool_),
+            np.empty(N, numpy_dtype),
+            np.empty(N, numpy_dtype),
+        )
+        start, stop = targets.start + offset, targets.start + end
+        sums_range(*arrays, start, stop, swivel_samples, *params, rest, weights, cost[2], lam, *scratch, *out)
+        return True
+
+    return all(run_parts(len(targets), run))
