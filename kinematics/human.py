@@ -162,7 +162,8 @@ class HumanArm(SerialArm):
 
         N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
         is within the joint limits and reaches its target; an unreachable target has no valid solution. `dtype`
-        is the IK's (the poses' by default): the hand frames are made in the poses' dtype and rounded to it once.
+        is the IK's (the poses' by default): given, the hand frames are made in the poses' dtype as the planner's
+        compiled sums make them (`kinematics.srs_sums`) and rounded to it once.
         """
         check_transforms(base_T_palm, "base_T_palm")
         check_dtype(base_T_palm, "base_T_palm")
@@ -193,13 +194,14 @@ class HumanArm(SerialArm):
         return solve(base_T_hand[:, :3, :3], base_T_hand[:, :3, 3], self.geometry, swivel_samples)
 
     def _hand_frames(self, base_T_palm: torch.Tensor, dtype: torch.dtype | None) -> torch.Tensor:
-        """Hand frames [B, 4, 4] of palm poses [B, 4, 4], made in their dtype (`compose`, as
-        `kinematics.srs_sums.target_sums` makes them) and rounded to `dtype` (if given)."""
-        base_T_hand = compose(base_T_palm, self.palm_T_hand(base_T_palm.dtype))
-        if dtype is not None:
-            check_dtype(torch.empty(0, dtype=dtype), "dtype")
-            base_T_hand = base_T_hand.to(dtype)
-        return base_T_hand
+        """Hand frames [B, 4, 4] of palm poses [B, 4, 4] in their dtype; with `dtype`, made as
+        `kinematics.srs_sums.target_sums` makes them (`compose`: `@` may sum in another order where the BLAS
+        differs, at a tenth more time on large batches) and rounded to it once."""
+        palm_T_hand = self.palm_T_hand(base_T_palm.dtype)
+        if dtype is None:
+            return base_T_palm @ palm_T_hand
+        check_dtype(torch.empty(0, dtype=dtype), "dtype")
+        return compose(base_T_palm, palm_T_hand).to(dtype)
 
     def palm_T_hand(self, dtype: torch.dtype) -> torch.Tensor:
         """The hand frame (the closed form's wrist frame) in the palm frame, in `dtype` (made once per dtype)."""
