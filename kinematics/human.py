@@ -162,8 +162,9 @@ class HumanArm(SerialArm):
 
         N = swivel_samples x (shoulder branches x wrist branches that the limits allow). Every valid solution
         is within the joint limits and reaches its target; an unreachable target has no valid solution. `dtype`
-        is the IK's (the poses' by default): given, the hand frames are made in the poses' dtype as the planner's
-        compiled sums make them (`kinematics.srs_sums`) and rounded to it once.
+        is the IK's (the poses' by default): given, the hand frames are composed element by element in the poses'
+        dtype (`compose`; for float64 poses as the planner's compiled sums compose them, `kinematics.srs_sums`)
+        and rounded to it once.
         """
         check_transforms(base_T_palm, "base_T_palm")
         check_dtype(base_T_palm, "base_T_palm")
@@ -185,7 +186,8 @@ class HumanArm(SerialArm):
     ) -> tuple[torch.Tensor, IKSolution]:
         """`inverse` of palm poses [B, 4, 4], kept for the targets that have a solution only: their indices [M]
         and their solutions [M, N]; every other target has none. A plan's targets are mostly out of reach or of
-        the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result.
+        the joint limits, and so need neither the memory nor the copies of `inverse`'s dense result. `dtype` as in
+        `inverse`.
 
         The poses are not checked (a planner's are products of checked object poses and grasps: checking each
         of them cost a fifth of the IK); `inverse` checks its own."""

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
 import torch
 
 
@@ -34,13 +35,15 @@ class WeightedDistance:
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         """C(q) [...] of configurations [..., 7] of any float dtype, in float64, summed joint by joint in order as
-        the planner's compiled sums sum it (`kinematics.srs_sums`: the same bits), with [...]-sized temporaries."""
+        the planner's compiled sums sum it (`kinematics.srs_sums`: the same bits), with [...]-sized temporaries.
+        The square root is NumPy's, correctly rounded as the kernel's is (torch's float64 `sqrt` is an ulp off
+        for ~1 % of values)."""
         rest, weights = self.rest.to(torch.float64), self.weights.to(torch.float64)
         squares = torch.zeros(q.shape[:-1], dtype=torch.float64)
         for joint in range(q.shape[-1]):
             difference = q[..., joint].to(torch.float64) - rest[joint]
             squares = squares + difference * difference * weights[joint]
-        return squares.sqrt() * self.scale
+        return torch.from_numpy(np.sqrt(squares.numpy())) * self.scale
 
 
 @dataclass(frozen=True)

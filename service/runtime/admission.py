@@ -33,6 +33,9 @@ IK_BATCH_BYTES = 200  # per human IK solution of one batch: the closed form, its
 GOAL_SOLUTION_BYTES = 40  # per goal IK solution, kept for the whole request (q, valid, cost)
 POSE_GRASP_BYTES = 48  # per (handover pose, human grasp): the reduced sums
 SHIFT_BYTES = 16  # per (handover pose, human grasp) summed straight from the IK: moving the sums to one shift
+# per human IK solution of one batch of candidates re-scored under the body checks (the person's IK at their poses,
+# copied per candidate, the arm's capsules, the float64 reductions): measured 240-300 (mug, top 50 by average cost)
+MASK_BATCH_BYTES = 400
 CANDIDATE_BYTES = 160  # per candidate: the metrics [P, R], their products and the ranking
 GRASP_PAIR_BYTES = 320  # per (human grasp, robot grasp): the conflict test's sphere distances
 DETAIL_ROW_BYTES = 64  # per configuration of a plan kept in full (q, cost, P(q), its grasp), K x N a plan
@@ -68,6 +71,7 @@ class SearchSize:
     ik_solutions: int = 0
     listed_configurations: int = 0
     summed: bool = False  # the handover IK summed as it is solved (weighted distance, no transfer): no batches
+    body_checks: bool = False  # a plan's reached candidates re-scored under the body checks (`body_clearance`)
     memory_mb: int = 0
     memory_terms: tuple[tuple[str, int], ...] = ()
 
@@ -96,6 +100,7 @@ def search_size(spec: ProblemSpec, obj: ObjectSpec, region: RegionSpec) -> Searc
         ik_solutions=(poses + goals + described) * human * N,
         listed_configurations=listed,
         summed=isinstance(spec.cost, WeightedDistanceCost) and spec.transfer_weight == 0,
+        body_checks=not evaluation and spec.body_clearance is not None,
     )
     terms = memory_terms(size)
     return replace(
@@ -109,9 +114,10 @@ def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
     """The estimated peak memory of a request, bytes, as what it keeps throughout (the goal IK solutions) and its
     largest phase: the grasp conflicts; human IK (goal IK and scoring in batches of at most
     `service.core.problem.IK_SOLUTIONS_PER_CHUNK` solutions, one pose or goal at least; the handover IK in none
-    where it is summed as it is solved) beside the per-pose sums;
-    the candidates' metrics and ranking; the plans' detail (one pose's IK each, the configurations each plan
-    keeps, one plan's configurations listed at a time; an evaluation lists every configuration)."""
+    where it is summed as it is solved) beside the per-pose sums; the candidates' metrics and ranking, and beside
+    them, under the body checks, one batch of the candidates re-scored (at most `IK_SOLUTIONS_PER_CHUNK`
+    solutions, one candidate at least); the plans' detail (one pose's IK each, the configurations each plan keeps,
+    one plan's configurations listed at a time; an evaluation lists every configuration)."""
     K, R, P, G, N = size.human_grasps, size.robot_grasps, size.handover_poses, size.goals, size.solutions_per_target
     one_pose = K * N
     chunk = per_chunk(one_pose)
@@ -127,6 +133,12 @@ def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
         ("grasp conflicts", GRASP_PAIR_BYTES * K * R),
         ("human IK batches", IK_BATCH_BYTES * batch + sums),
         ("candidates", CANDIDATE_BYTES * size.candidates + POSE_GRASP_BYTES * P * K),
+        (
+            "candidates re-scored under the body checks",
+            CANDIDATE_BYTES * size.candidates
+            + POSE_GRASP_BYTES * P * K
+            + (MASK_BATCH_BYTES * max(min(size.candidates, chunk), 1) * one_pose if size.body_checks else 0),
+        ),
         ("plan details" if not size.listed_configurations else "listed configurations", detail),
     ]
     return [

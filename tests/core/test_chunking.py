@@ -2,10 +2,10 @@
 cost other than the weighted distance) stays within `IK_SOLUTIONS_PER_CHUNK` solutions a batch (one pose or goal
 at least), more swivel samples make smaller batches of targets, and the answers do not depend on the chunk size.
 
-The closed-form IK in float32 rounds a target's solutions differently by up to an ulp (~1e-7 rad) depending on
-the rest of its batch (torch's vectorised hand frames), so chunking is shown exact (to 1e-12) with the IK in
-float64, and equal to float32 rounding with the planner's own float32 IK; at 16 swivel samples the default chunks
-are the batches of before (16,384 targets).
+The planner's IK is float32 of hand frames composed element by element (`kinematics.se3.compose`) and solved one
+target at a time, so a target's solutions do not depend on its batch: chunking is shown exact (to 1e-12) with the
+planner's float32 IK and with the IK in float64; at 16 swivel samples the default chunks are the batches of before
+(16,384 targets).
 """
 
 import dataclasses
@@ -31,6 +31,7 @@ REQUESTS: list[dict[str, Any]] = [
     {"object": "mug", "goals": ["shelf_right_upright", "rack_front_upside_down", "table_front_upright"], "top_k": 3},
     {"object": "glass", "swivel_samples": 5, "metric": "average", "top_k": 2},
     {"object": "plate", "goals": ["table_front_flat"], "person": {"side": "left"}, "metric": "feasibility"},
+    {"object": "mug", "goals": ["shelf_right_upright"], "cost": {"type": "rula"}, "top_k": 2},  # scored in batches
 ]
 CHUNKS = (1, 1000)  # one pose, goal or grasp a batch; a few
 
@@ -96,13 +97,13 @@ def test_chunked_answers_equal_unchunked_ones_exactly_with_float64_ik(body, monk
         assert_close(planned(body), whole, 1e-12)
 
 
-@pytest.mark.parametrize("body", REQUESTS[:2])
-def test_chunked_answers_equal_unchunked_ones_to_float32_rounding(body, monkeypatch):
+@pytest.mark.parametrize("body", [REQUESTS[0], REQUESTS[1], REQUESTS[3]])
+def test_chunked_answers_equal_unchunked_ones_with_the_planners_float32_ik(body, monkeypatch):
     whole_tensors, whole_response = planned(body)
     monkeypatch.setattr(problem_module, "IK_SOLUTIONS_PER_CHUNK", 1)
     chunked_tensors, chunked_response = planned(body)
-    assert_close(chunked_response, whole_response, 1e-5)  # same plans, ranks, grasps and counts
-    assert_close(chunked_tensors, whole_tensors, 1e-5)
+    assert_close(chunked_response, whole_response, 1e-12)  # same plans, ranks, grasps and counts
+    assert_close(chunked_tensors, whole_tensors, 1e-12)
 
 
 def test_chunked_evaluation_equals_unchunked(monkeypatch, float64_ik):

@@ -2,13 +2,15 @@
 solutions reduced in torch (`reduce_targets` of `solve_person_targets`), the same ranked plans, no configuration
 kept, and the deadline honoured."""
 
-import time
+import itertools
 from typing import Any
 
 import pytest
 import torch
 
+from kinematics import srs_ik, srs_sums
 from service.core import planner
+from service.core import problem as problem_module
 from service.core.errors import PlanningTimeoutError
 from service.core.metrics import reduce_targets
 from service.core.problem import solve_goals, solve_person_targets, sum_person
@@ -54,9 +56,10 @@ def test_sums_equal_the_solutions_reduced_in_torch(body):
     _, problem, grasps, poses = scene(body)
     got = sum_person(problem, poses, grasps.human.object_T_grasp)
     want = reduced_in_torch(problem, poses, grasps.human.object_T_grasp)
-    assert torch.equal(got.count, want.count) and 0 < int((want.count > 0).sum()) < want.count.numel()
-    assert torch.equal(torch.isfinite(got.least), torch.isfinite(want.least))
-    for name in ("Z", "E", "S", "least", "shift"):
+    assert 0 < int((want.count > 0).sum()) < want.count.numel()
+    for name in ("count", "least", "shift"):  # the same configurations and costs, to the bit
+        assert torch.equal(getattr(got, name), getattr(want, name)), name
+    for name in ("Z", "E", "S"):  # sums in another order (and torch's exp)
         assert torch.allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=1e-300), name
 
 
@@ -98,13 +101,25 @@ def test_the_weighted_distance_is_scored_without_keeping_configurations(monkeypa
     def refused(*args):
         raise AssertionError("the scoring solved for configurations")
 
-    monkeypatch.setattr(planner, "solve_person_targets", refused)
-    monkeypatch.setattr(planner, "solve_person", refused)
+    for module in (planner, problem_module):
+        monkeypatch.setattr(module, "solve_person_targets", refused)
+        monkeypatch.setattr(module, "solve_person", refused)
     metrics, _ = planner.score_candidates(problem, grasps, poses, goals)
     assert bool(metrics.available.any())
 
 
-def test_a_passed_deadline_stops_the_sums():
+def test_a_deadline_that_passes_midway_stops_the_sums_at_the_next_part(monkeypatch, one_torch_thread):
     _, problem, grasps, poses = scene(REQUESTS[0])
+    monkeypatch.setattr(srs_ik, "PART", 50)
+    parts = -(-poses.shape[0] * len(grasps.human) // 50)
+    ran, reads, kernel = [], itertools.count(), srs_sums.sums_range
+
+    def counted(*args):
+        ran.append(args[3])  # the part's first target
+        return kernel(*args)
+
+    monkeypatch.setattr(srs_sums, "sums_range", counted)
+    monkeypatch.setattr(problem_module.time, "perf_counter", lambda: 0.0 if next(reads) < 3 else 2.0)
     with pytest.raises(PlanningTimeoutError, match="scoring candidates"):
-        sum_person(problem, poses, grasps.human.object_T_grasp, deadline=time.perf_counter())
+        sum_person(problem, poses, grasps.human.object_T_grasp, deadline=1.0)
+    assert parts > 10 and ran == [0, 50, 100]  # three parts before the deadline, none after

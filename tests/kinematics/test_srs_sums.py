@@ -57,9 +57,10 @@ def summed(arm, base_T_object, object_T_palm, samples, rest, weights, lam, dtype
 
 
 def assert_sums_equal(got: TargetSums, want: TargetSums, rtol: float = 1e-12) -> None:
+    """The same solutions and least costs to the bit; the sums to `rtol`."""
     np.testing.assert_array_equal(got.solutions, want.solutions)
-    np.testing.assert_array_equal(np.isfinite(got.least), np.isfinite(want.least))
-    for name in ("Z", "E", "S", "least"):
+    np.testing.assert_array_equal(got.least, want.least)
+    for name in ("Z", "E", "S"):
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=rtol, atol=0.0, err_msg=name)
 
 

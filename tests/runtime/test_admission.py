@@ -162,8 +162,9 @@ def _peak_mb(job) -> float:
         ),
         EvaluateRequest(object="mug", goals=["shelf_right_upright"] * 10, world_T_object=POSE, object_T_tool=TOOL),
         PlanRequest(object="mug", region={"counts": [3, 3, 3], "orientations": 128}, top_k=1),
+        PlanRequest(object="mug", metric="average", top_k=50),
     ],
-    ids=["256 swivel samples", "400 goals", "evaluation", "1.5 M handover targets summed"],
+    ids=["256 swivel samples", "400 goals", "evaluation", "1.5 M handover targets summed", "top 50 under body checks"],
 )
 def test_the_memory_estimate_bounds_the_peak_memory_of_real_requests(request_, one_torch_thread):
     try:
