@@ -99,15 +99,18 @@ def describe(
     object_T_tool: torch.Tensor,
     free: torch.Tensor,
     robot_q: torch.Tensor | None = None,
+    clear: torch.Tensor | None = None,
 ) -> Detail:
     """Every available configuration of one candidate (the human grasps `free` [K] leaves and, with the PR2 at
-    robot_q [7] and `body_clearance` set, those clear of the PR2's arm); PlanningError if it leaves the person
-    none at the handover. With robot_q, `closest` is the closest robot-person pair at the likeliest one."""
+    robot_q [7] and `body_clearance` set, those clear of the PR2's arm: `clear` [K, N] where the search has
+    them already, `service.core.masking`); PlanningError if it leaves the person none at the handover. With
+    robot_q, `closest` is the closest robot-person pair at the likeliest one."""
     lam = problem.rationality
     hand = solve_person(problem, world_T_object[None], human.object_T_grasp)  # [1, K, N]
     valid = hand.valid[0] & free[:, None]
     if robot_q is not None and problem.body_clearance is not None:
-        clear = person_clear(problem, hand.q.reshape(1, -1, 7), valid.reshape(1, -1), robot_q[None])
+        if clear is None:
+            clear = person_clear(problem, hand.q.reshape(1, -1, 7), valid.reshape(1, -1), robot_q[None])
         if valid.any() and not clear.any():
             raise PlanningError(
                 f"the candidate leaves the person no configuration at the handover {problem.body_clearance} m clear "

@@ -10,7 +10,7 @@ planner's search for the best masked candidates (`service.core.planner.select`) 
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import dataclass, fields
 
 import torch
 
@@ -42,6 +42,15 @@ def solution_metrics(
     return stats, metrics
 
 
+@dataclass
+class Masked:
+    """Candidates re-scored under the body checks: their metrics [b, 1], and which of each one's person
+    configurations [b, K, N] (`solve_person` at its pose) are available and clear of the PR2."""
+
+    metrics: CandidateMetrics
+    clear: torch.Tensor
+
+
 def masked_metrics(
     problem: Problem,
     object_T_palm: torch.Tensor,
@@ -49,14 +58,14 @@ def masked_metrics(
     goals: GoalSolutions | None,
     world_T_object: torch.Tensor,
     robot_q: torch.Tensor,
-) -> CandidateMetrics:
+) -> Masked:
     """Metrics [b, 1] of b candidates (handover poses world_T_object [b, 4, 4], the human grasps [K, 4, 4] that
     each one's robot grasp leaves `free` [b, K], the PR2 at robot_q [b, 7]) over the person's configurations
     that are clear of the PR2: the candidates' metrics once the ones through the robot's arm have left Q."""
     K = object_T_palm.shape[0]
     poses, pose_of = torch.unique(world_T_object.flatten(1), dim=0, return_inverse=True)
     _, robot_segments = robot_links(problem.robot, robot_q.to(torch.float64))  # [b, C, 3]
-    parts = []
+    parts, masks = [], []
     by_pose = pose_of.argsort(stable=True)  # candidates of one pose together: its IK and arm capsules once
     for rows in by_pose.split(per_chunk(K * problem.solutions_per_target)):
         at, inverse = torch.unique(pose_of[rows], return_inverse=True)
@@ -72,11 +81,13 @@ def masked_metrics(
         clear[row, column] = arm_clear(problem, arm_segments, arm_at[inverse[row], column], robot_segments, rows[row])
         solutions = Solutions(solved.q[inverse], solved.valid[inverse], solved.cost[inverse])  # [b, K, N]
         parts.append(solution_metrics(problem, solutions, clear.view(-1, K, N), goals)[1])
+        masks.append(clear.view(-1, K, N))
         del solved, solutions, arm_segments
     back = by_pose.argsort()  # the candidates' own order
-    return CandidateMetrics(
+    metrics = CandidateMetrics(
         *(torch.cat([getattr(part, f.name) for part in parts])[back] for f in fields(CandidateMetrics))
     )
+    return Masked(metrics, torch.cat(masks)[back])
 
 
 def cost_bounds(

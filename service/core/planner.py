@@ -191,12 +191,14 @@ class Selection:
 
 @dataclass
 class _Found:
-    """The candidates re-scored so far: flat indices, PR2 configurations and scores (lower is better), and how
-    many candidates were checked and how many the PR2 reaches only too close to the person's body."""
+    """The candidates re-scored so far: flat indices, PR2 configurations and scores (lower is better), under the
+    body checks each one's person configurations clear of the PR2 ([K, N], what its detail needs), and how many
+    candidates were checked and how many the PR2 reaches only too close to the person's body."""
 
     indices: list[torch.Tensor] = field(default_factory=list)
     q: list[torch.Tensor] = field(default_factory=list)
     score: list[torch.Tensor] = field(default_factory=list)
+    clear: list[torch.Tensor] = field(default_factory=list)
     checked: int = 0
     blocked: int = 0
 
@@ -212,12 +214,14 @@ class _Found:
         """Whether `top_k` were found and the `top_k`-th ranks at least as well as `bound`."""
         return self.count >= top_k and self.kth(top_k) <= bound
 
-    def best(self, top_k: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """The best `top_k`'s flat indices and PR2 configurations (ties in the order they were found)."""
+    def best(self, top_k: int) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor | None]]:
+        """The best `top_k`'s flat indices, PR2 configurations and clear configurations (None without the body
+        checks; ties in the order they were found)."""
         if not self.count:
-            return torch.zeros(0, dtype=torch.long), torch.zeros(0, 7, dtype=torch.float64)
+            return torch.zeros(0, dtype=torch.long), torch.zeros(0, 7, dtype=torch.float64), []
         order = torch.cat(self.score).sort(stable=True).indices[:top_k]
-        return torch.cat(self.indices)[order], torch.cat(self.q)[order]
+        clear = list(torch.cat(self.clear)[order]) if self.clear else [None] * order.shape[0]
+        return torch.cat(self.indices)[order], torch.cat(self.q)[order], clear
 
 
 def _walk(
@@ -260,7 +264,8 @@ def _walk(
                 masked = masked_metrics(
                     problem, grasps.human.object_T_grasp, free, scored.goals, poses[p[group]], q[group]
                 )
-                keep, value = masked.available[:, 0], sign * getattr(masked, metric)[:, 0]
+                keep, value = masked.metrics.available[:, 0], sign * getattr(masked.metrics, metric)[:, 0]
+                found.clear.append(masked.clear[keep])
             found.indices.append(batch[group][keep])
             found.q.append(q[group][keep])
             found.score.append(value[keep])
@@ -311,12 +316,12 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
 
     mark = time.perf_counter()
     ranked = []
-    indices, configurations = found.best(top_k)
-    for index, robot_q in zip(indices.tolist(), configurations, strict=True):
+    indices, configurations, clear = found.best(top_k)
+    for index, robot_q, clear_q in zip(indices.tolist(), configurations, clear, strict=True):
         _check(deadline, "describing the plans")
         p, r = divmod(index, R)
         tool = grasps.robot.object_T_grasp[r]
-        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r], robot_q)
+        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r], robot_q, clear_q)
         ranked.append(Ranked(p, r, robot_q, detail))
     timings["detail"] = time.perf_counter() - mark
     timings["total"] = sum(timings.values())

@@ -132,7 +132,7 @@ def test_person_configurations_through_the_pr2_forearm_leave_q_and_the_metrics_f
         scored.goals,
         scored.poses[p][None],
         best.robot_q[None],
-    )
+    ).metrics
     feasible, expected, excluded = brute_force_metrics(there, scored, p, r, best.robot_q)
     assert excluded == M - left
     assert float(masked.feasibility[0, 0]) == feasible < float(scored.metrics.feasibility[p, r])
@@ -184,7 +184,9 @@ def test_the_search_under_the_body_checks_returns_the_best_masked_candidates_und
     p, r = everything // R, everything % R
     ok, q, _ = reach(problem, scored.poses[p] @ scored.grasps.robot.object_T_grasp[r])
     free = scored.grasps.free[:, r[ok]].T
-    masked = masked_metrics(problem, scored.grasps.human.object_T_grasp, free, scored.goals, scored.poses[p[ok]], q[ok])
+    masked = masked_metrics(
+        problem, scored.grasps.human.object_T_grasp, free, scored.goals, scored.poses[p[ok]], q[ok]
+    ).metrics
     kept = masked.available[:, 0]
     for metric in METRICS:
         top = select(problem, scored, metric, 3).ranked

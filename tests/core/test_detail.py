@@ -1,10 +1,16 @@
-"""The riskiest configuration: the largest contribution to the expected excess cost, not the most probable one."""
+"""The riskiest configuration: the largest contribution to the expected excess cost, not the most probable one;
+and a plan's detail under the body checks."""
 
 import math
 
 import torch
 
-from service.core.detail import riskiest
+from service.core import detail as detail_module
+from service.core import planner
+from service.core.collision import person_clear
+from service.core.detail import describe, riskiest
+from service.runtime.problems import build_problem, region
+from service.wire import PlanRequest
 
 
 def boltzmann(costs: list[float], lam: float) -> torch.Tensor:
@@ -38,3 +44,33 @@ def test_with_goals_the_total_cost_decides():
 
 def test_a_single_configuration_is_its_own_riskiest():
     assert riskiest(torch.tensor([1.0]), torch.tensor([0.7])) == 0
+
+
+def test_the_plans_detail_under_the_body_checks_is_that_of_describing_them_afresh(monkeypatch):
+    """`select` hands each plan's detail the person's configurations the search found clear of the PR2 (the
+    detail checks none again); the detail is the same as `describe` checking them itself."""
+    request = PlanRequest.model_validate(
+        {
+            "object": "mug",
+            "goals": ["shelf_right_upright"],
+            "top_k": 3,
+            "region": {"counts": [2, 2, 2], "orientations": 8},
+        }
+    )
+    problem = build_problem(request)
+    assert problem.body_clearance is not None
+    checks = []
+    monkeypatch.setattr(detail_module, "person_clear", lambda *args: checks.append(args) or person_clear(*args))
+    scored, selection = planner.plan(problem, region(request.region), request.metric, request.top_k)
+    assert len(selection.ranked) == 3 and not checks
+    grasps = scored.grasps
+    for plan in selection.ranked:
+        tool = grasps.robot.object_T_grasp[plan.robot_grasp_index]
+        free = grasps.free[:, plan.robot_grasp_index]
+        afresh = describe(problem, grasps.human, scored.goals, scored.poses[plan.pose_index], tool, free, plan.robot_q)
+        for name in ("grasp_index", "q", "cost", "probability"):
+            assert torch.equal(getattr(plan.detail.handover, name), getattr(afresh.handover, name)), name
+        for name in ("expected", "average", "feasibility", "available"):
+            assert torch.equal(getattr(plan.detail.metrics, name), getattr(afresh.metrics, name)), name
+        assert plan.detail.closest == afresh.closest
+    assert len(checks) == 3
