@@ -43,7 +43,8 @@ class WeightedDistance:
         for joint in range(q.shape[-1]):
             difference = q[..., joint].to(torch.float64) - rest[joint]
             squares = squares + difference * difference * weights[joint]
-        return torch.from_numpy(np.sqrt(squares.numpy())) * self.scale
+        np.sqrt(squares.numpy(), out=squares.numpy())  # in place, of any shape (one configuration too)
+        return squares * self.scale
 
 
 @dataclass(frozen=True)
