@@ -214,6 +214,16 @@ class _Found:
         """Whether `top_k` were found and the `top_k`-th ranks at least as well as `bound`."""
         return self.count >= top_k and self.kth(top_k) <= bound
 
+    def prune(self, top_k: int) -> None:
+        """Keep the best `top_k` found so far only, in the order they were found (no later one can rank between
+        them and the rest): the clear configurations of every candidate re-scored would otherwise pile up."""
+        if self.count <= top_k:
+            return
+        keep = torch.cat(self.score).sort(stable=True).indices[:top_k].sort().values
+        self.indices, self.q, self.score = ([torch.cat(part)[keep]] for part in (self.indices, self.q, self.score))
+        if self.clear:
+            self.clear = [torch.cat(self.clear)[keep]]
+
     def best(self, top_k: int) -> tuple[torch.Tensor, torch.Tensor, list[torch.Tensor | None]]:
         """The best `top_k`'s flat indices, PR2 configurations and clear configurations (None without the body
         checks; ties in the order they were found)."""
@@ -269,6 +279,7 @@ def _walk(
             found.indices.append(batch[group][keep])
             found.q.append(q[group][keep])
             found.score.append(value[keep])
+            found.prune(top_k)
             following = start + int(group[-1]) + 1
             upcoming = float(bound[following]) if bound is not None and following < order.shape[0] else torch.inf
             if found.settled(top_k, upcoming):

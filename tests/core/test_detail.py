@@ -74,3 +74,23 @@ def test_the_plans_detail_under_the_body_checks_is_that_of_describing_them_afres
             assert torch.equal(getattr(plan.detail.metrics, name), getattr(afresh.metrics, name)), name
         assert plan.detail.closest == afresh.closest
     assert len(checks) == 3
+
+
+def test_keeping_only_the_best_found_so_far_changes_no_plan(monkeypatch):
+    """`_Found.prune` drops the re-scored candidates that can no longer rank among the best (their clear
+    configurations would pile up): the plans are those of keeping every one, ties in the same order."""
+    request = PlanRequest.model_validate(
+        {"object": "mug", "metric": "average", "top_k": 4, "region": {"counts": [2, 2, 2], "orientations": 8}}
+    )
+    problem = build_problem(request)
+    scored = planner.search(problem, region(request.region))
+    pruned = planner.select(problem, scored, request.metric, request.top_k)
+    sizes = []
+    monkeypatch.setattr(planner._Found, "prune", lambda self, top_k: sizes.append(self.count))
+    kept = planner.select(problem, scored, request.metric, request.top_k)
+    assert max(sizes) > request.top_k  # more were re-scored than kept
+    assert [(p.pose_index, p.robot_grasp_index) for p in pruned.ranked] == [
+        (p.pose_index, p.robot_grasp_index) for p in kept.ranked
+    ]
+    for a, b in zip(pruned.ranked, kept.ranked, strict=True):
+        assert torch.equal(a.robot_q, b.robot_q) and torch.equal(a.detail.metrics.average, b.detail.metrics.average)
