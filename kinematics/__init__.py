@@ -22,10 +22,9 @@ def compile_kernels() -> None:
     Numba's cache): a few seconds once, where the first plan of a process would otherwise pay it."""
     person, robot = HumanArm(), PR2Arm()
     palm = person.forward(torch.tensor([0.3, 0.2, 0.1, 1.2, 0.1, 0.1, 0.1], dtype=torch.float64))
-    sums = TargetSums(*(np.empty(1) for _ in range(5)))
+    sums, identity = TargetSums(*(np.empty(1) for _ in range(5))), torch.eye(4, dtype=torch.float64)[None]
     for dtype in (torch.float32, torch.float64):
         person.inverse(palm.to(dtype))
-        identity = torch.eye(4, dtype=torch.float64)[None]
         target_sums(person, palm[None], identity, 16, (person.rest, person.weights, 1.0), 10.0, dtype, range(1), sums)
     solve_pr2(robot, robot.forward(torch.zeros(7, dtype=torch.float64)))
 

@@ -14,7 +14,7 @@ from service.core.collision import ClosestPair, closest_pair, person_clear
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
 from service.core.masking import solution_metrics
-from service.core.metrics import DTYPE, CandidateMetrics
+from service.core.metrics import DTYPE, CandidateMetrics, finite_shift
 from service.core.problem import GoalSolutions, Problem, Thresholds, solve_person
 
 HISTOGRAM_BINS = 20
@@ -191,8 +191,7 @@ def _goal_configurations(rationality: float, goals: GoalSolutions | None, availa
         return Configurations(empty, torch.zeros(0, 7), torch.zeros(0, dtype=DTYPE), torch.zeros(0, dtype=DTYPE))
     valid = goals.solutions.valid & available[:, None, None]
     cost = goals.solutions.cost.to(DTYPE)
-    shift = torch.where(valid, cost, torch.inf).flatten(1).amin(-1)
-    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    shift = finite_shift(torch.where(valid, cost, torch.inf).flatten(1).amin(-1))
     weight = torch.where(valid, torch.exp(-rationality * (cost - shift[:, None, None])), 0.0)
     weight = weight / weight.flatten(1).sum(-1).clamp_min(torch.finfo(DTYPE).tiny)[:, None, None]
     k, g, n = valid.nonzero(as_tuple=True)

@@ -39,12 +39,16 @@ class GraspStats:
     shift: torch.Tensor
 
 
+def finite_shift(least: torch.Tensor) -> torch.Tensor:
+    """The shift m of exp(-lam (C - m)) from least costs: the least cost, or 0 where there is none (inf)."""
+    return torch.where(torch.isfinite(least), least, torch.zeros_like(least))
+
+
 def reduce_solutions(cost: torch.Tensor, valid: torch.Tensor, lam: float) -> GraspStats:
     """Reduce costs [..., K, N] of solutions (valid [..., K, N]) over N, sharing one shift per leading index."""
     cost = cost.to(DTYPE)
     masked = torch.where(valid, cost, torch.inf)
-    shift = masked.flatten(-2).amin(-1)
-    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    shift = finite_shift(masked.flatten(-2).amin(-1))
     weight = torch.where(valid, torch.exp(-lam * (cost - shift[..., None, None])), torch.zeros_like(cost))
     zero_cost = torch.where(valid, cost, torch.zeros_like(cost))
     return GraspStats(
@@ -66,8 +70,7 @@ def reduce_targets(
     cost = cost.to(DTYPE)
     pose = target // K
     least = torch.where(valid, cost, torch.inf).amin(-1)
-    shift = torch.full((P,), torch.inf, dtype=DTYPE).scatter_reduce(0, pose, least, "amin")
-    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    shift = finite_shift(torch.full((P,), torch.inf, dtype=DTYPE).scatter_reduce(0, pose, least, "amin"))
     weight = torch.where(valid, torch.exp(-lam * (cost - shift[pose, None])), torch.zeros_like(cost))
     zero_cost = torch.where(valid, cost, torch.zeros_like(cost))
     sums = torch.zeros(4, P * K, dtype=DTYPE)
@@ -85,8 +88,7 @@ def shared_shift(
 ) -> GraspStats:
     """GraspStats [P, K] from sums whose Z and E are shifted by their own least cost (`kinematics.srs_sums`),
     moved in place to the pose's shift m_p: `exp(-lam (least - m_p))` times (no solution: 0 and 0 already)."""
-    shift = least.amin(-1)
-    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    shift = finite_shift(least.amin(-1))
     none = torch.isinf(least)
     factor = least.masked_fill(none, 0.0).sub_(shift[:, None]).mul_(-lam).exp_().masked_fill_(none, 0.0)
     return GraspStats(count=count, Z=Z.mul_(factor), E=E.mul_(factor), S=S, least=least, shift=shift)

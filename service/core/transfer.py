@@ -23,7 +23,7 @@ import torch
 
 from service.core.costs import WeightedDistance
 from service.core.errors import PlanningError
-from service.core.metrics import DTYPE, CandidateMetrics, GraspStats
+from service.core.metrics import DTYPE, CandidateMetrics, GraspStats, finite_shift
 
 if TYPE_CHECKING:
     from service.core.problem import GoalSolutions, Problem, Solutions
@@ -77,8 +77,7 @@ def goal_distribution(goals: GoalSolutions, rationality: float) -> tuple[torch.T
     q = goals.solutions.q.reshape(K, -1, 7)
     valid = goals.solutions.valid.reshape(K, -1)
     cost = goals.solutions.cost.reshape(K, -1).to(DTYPE)
-    shift = torch.where(valid, cost, torch.inf).amin(-1)
-    shift = torch.where(torch.isfinite(shift), shift, torch.zeros_like(shift))
+    shift = finite_shift(torch.where(valid, cost, torch.inf).amin(-1))
     weight = torch.where(valid, torch.exp(-rationality * (cost - shift[:, None])), 0.0)
     return q, weight / weight.sum(-1, keepdim=True).clamp_min(torch.finfo(DTYPE).tiny)
 
