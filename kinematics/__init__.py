@@ -1,12 +1,14 @@
 """Kinematics of the handover: the human arm and the PR2 arm, their URDFs, forward and inverse kinematics.
 
-The closed forms run as Numba kernels (`kinematics.srs_kernel`, `kinematics.pr2_kernel`), compiled on first use
-into Numba's cache (beside the sources, or under `NUMBA_CACHE_DIR`); `compile_kernels` compiles them ahead.
+The closed forms and the capsules' sphere bounds run as Numba kernels (`kinematics.srs_kernel`,
+`kinematics.pr2_kernel`, `kinematics.capsule_bounds`), compiled on first use into Numba's cache (beside the
+sources, or under `NUMBA_CACHE_DIR`); `compile_kernels` compiles them ahead.
 """
 
 import numpy as np
 import torch
 
+from kinematics.capsule_bounds import sphere_bounds
 from kinematics.chain import SerialArm
 from kinematics.human import HumanArm
 from kinematics.numeric_ik import solve_numeric
@@ -18,8 +20,9 @@ from kinematics.srs_sums import TargetSums, target_sums
 
 
 def compile_kernels() -> None:
-    """Compile both closed forms, and the human one's sums, for float32 and float64 targets (or load them from
-    Numba's cache): a few seconds once, where the first plan of a process would otherwise pay it."""
+    """Compile both closed forms, and the human one's sums, for float32 and float64 targets, and the capsules'
+    sphere bounds (or load them from Numba's cache): a few seconds once, where the first plan of a process would
+    otherwise pay it."""
     person, robot = HumanArm(), PR2Arm()
     palm = person.forward(torch.tensor([0.3, 0.2, 0.1, 1.2, 0.1, 0.1, 0.1], dtype=torch.float64))
     sums, identity = TargetSums(*(np.empty(1) for _ in range(5))), torch.eye(4, dtype=torch.float64)[None]
@@ -27,6 +30,9 @@ def compile_kernels() -> None:
         person.inverse(palm.to(dtype))
         target_sums(person, palm[None], identity, 16, (person.rest, person.weights, 1.0), 10.0, dtype, range(1), sums)
     solve_pr2(robot, robot.forward(torch.zeros(7, dtype=torch.float64)))
+    centre, reach, at = np.zeros((1, 1, 3)), np.zeros((1, 1)), np.zeros(1, dtype=np.int64)
+    checked, near, least = np.ones((1, 1), dtype=np.bool_), np.empty((1, 1, 1), dtype=np.bool_), np.empty(1)
+    sphere_bounds(centre, reach, at, centre, reach, at, checked, 0.03, near, least)
 
 
 __all__ = [

@@ -12,9 +12,12 @@ import torch
 
 from capsules import distance
 from capsules.shapes import bounding_capsules, without_contained
+from kinematics.capsule_bounds import sphere_bounds
 from kinematics.chain import SerialArm
 from kinematics.human import HumanArm
 from kinematics.urdf import LinkGeometry, rpy_matrix
+
+PAIRS_PER_CALL = 16384  # pairs of placed sets per kernel call: A x B bytes each for the near capsule pairs
 
 
 @dataclass(frozen=True)
@@ -104,32 +107,39 @@ def body_frames(arm: HumanArm) -> dict[str, torch.Tensor]:
 def least_gap(
     first: CapsuleSet,
     first_segments: tuple[torch.Tensor, torch.Tensor],
+    first_at: torch.Tensor,
     second: CapsuleSet,
     second_segments: tuple[torch.Tensor, torch.Tensor],
+    second_at: torch.Tensor,
     below: float,
     checked: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """The least gap [...] over the `checked` [A, B] pairs (all by default) of two placed sets (as in `gaps`): exact
-    where it is below `below`, otherwise a lower bound of it that is not. Only the pairs whose bounding spheres
-    come closer than `below` get the exact distance: most pairs of a person and a robot are far apart."""
+    """The least gap [n] over the `checked` [A, B] pairs (all by default) of n pairs of placed sets, the first
+    placed as `first_at` [n] of its segments [m, A, 3] and the second as `second_at` [n] of [b, B, 3] (float64):
+    exact where it is below `below`, otherwise a lower bound of it that is not. Only the capsule pairs whose
+    bounding spheres come closer than `below` (`kinematics.capsule_bounds`) get the exact distance: most pairs of a
+    person and a robot are far apart. `PAIRS_PER_CALL` pairs at a time."""
     (start1, end1), (start2, end2) = first_segments, second_segments
-    dtype = start1.dtype
-    radius1, radius2 = first.radius.to(dtype), second.radius.to(dtype)
-    centre1, centre2 = (start1 + end1) / 2, (start2 + end2) / 2
-    reach1 = (end1 - start1).norm(dim=-1) / 2 + radius1  # [..., A]: every point of a capsule this near its centre
-    reach2 = (end2 - start2).norm(dim=-1) / 2 + radius2
-    shape = torch.broadcast_shapes(centre1.shape[:-2], centre2.shape[:-2])
-    bound = (
-        (centre1[..., :, None, :] - centre2[..., None, :, :]).norm(dim=-1) - reach1[..., :, None] - reach2[..., None, :]
-    )
-    bound = bound.expand(*shape, *bound.shape[-2:])
-    if checked is not None:
-        bound = torch.where(checked, bound, torch.inf)
-    near = (bound < below).nonzero(as_tuple=True)
-    if near[0].numel():
-        *lead, i, j = near
-        s1, e1 = (x.expand(*shape, *x.shape[-2:])[(*lead, i)] for x in (start1, end1))
-        s2, e2 = (x.expand(*shape, *x.shape[-2:])[(*lead, j)] for x in (start2, end2))
-        bound = bound.clone()
-        bound[near] = distance.capsule_distance(s1, e1, radius1[i], s2, e2, radius2[j], torch)
-    return bound.flatten(-2).amin(-1)
+    radius1, radius2 = first.radius.to(start1.dtype), second.radius.to(start2.dtype)
+    spheres = [
+        array.contiguous().numpy()
+        for start, end, radius in ((start1, end1, radius1), (start2, end2, radius2))
+        for array in ((start + end) / 2, (end - start).norm(dim=-1) / 2 + radius)
+    ]
+    if checked is None:
+        checked = torch.ones(len(first), len(second), dtype=torch.bool)
+    c1, r1, c2, r2 = spheres
+    n = first_at.shape[0]
+    gap = torch.empty(n, dtype=start1.dtype)
+    for begin in range(0, n, PAIRS_PER_CALL):
+        at1, at2 = first_at[begin : begin + PAIRS_PER_CALL], second_at[begin : begin + PAIRS_PER_CALL]
+        near = torch.empty(at1.shape[0], len(first), len(second), dtype=torch.bool)
+        least = gap[begin : begin + at1.shape[0]]  # a view: the kernel writes the part's bounds into `gap`
+        sphere_bounds(c1, r1, at1.numpy(), c2, r2, at2.numpy(), checked.numpy(), below, near.numpy(), least.numpy())
+        pair, i, j = near.nonzero(as_tuple=True)
+        if pair.numel():
+            s1, e1 = start1[at1[pair], i], end1[at1[pair], i]
+            s2, e2 = start2[at2[pair], j], end2[at2[pair], j]
+            exact = distance.capsule_distance(s1, e1, radius1[i], s2, e2, radius2[j], torch)
+            least.scatter_reduce_(0, pair, exact, "amin")
+    return gap

@@ -24,8 +24,6 @@ from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 # The robot links that the hand meets by holding the object: the grasp conflicts' gripper spheres cover them.
 HAND_GRIPPER_LINKS = ("r_wrist_roll_link", "r_gripper_tool_frame")
 BODY_LINKS = ("torso", "head")
-# The person's configurations checked at once: ~2 kB of work each (forward kinematics, every capsule pair's bound).
-CONFIGURATIONS_PER_CHUNK = 16384
 
 
 @lru_cache(maxsize=32)
@@ -74,7 +72,10 @@ def robot_clear(problem: Problem, q: torch.Tensor, valid: torch.Tensor) -> torch
     if index[0].numel():
         body, (body_start, body_end) = person_body(problem.person)
         robot, robot_segments = robot_links(problem.robot, q[index].to(torch.float64))
-        gap = least_gap(robot, robot_segments, body, (body_start[None], body_end[None]), problem.body_clearance)
+        at = torch.arange(robot_segments[0].shape[0])
+        body_at = torch.zeros_like(at)
+        body_segments = (body_start[None], body_end[None])
+        gap = least_gap(robot, robot_segments, at, body, body_segments, body_at, problem.body_clearance)
         clear[index] = gap >= problem.body_clearance
     return clear
 
@@ -95,18 +96,13 @@ def arm_clear(
 ) -> torch.Tensor:
     """[n]: for n (arm, PR2) pairs, the arm placed as `arm_at` [n] of segments [m, A, 3] and the PR2 as `robot_at`
     [n] of segments [b, C, 3], whether the arm is at least `body_clearance` from the PR2 (its gripper excepted
-    for the hand), in chunks of pairs."""
+    for the hand)."""
     assert problem.body_clearance is not None
     _, arm = person_capsules(problem.person.stature, problem.person.side)
     robot = robot_capsules(problem.robot.torso)
     checked = _checked_pairs(arm, robot)
-    clear = torch.zeros(arm_at.shape[0], dtype=torch.bool)
-    for pairs in torch.arange(arm_at.shape[0]).split(CONFIGURATIONS_PER_CHUNK):
-        arm_part = (arm_segments[0][arm_at[pairs]], arm_segments[1][arm_at[pairs]])
-        robot_part = (robot_segments[0][robot_at[pairs]], robot_segments[1][robot_at[pairs]])
-        gap = least_gap(arm, arm_part, robot, robot_part, problem.body_clearance, checked)
-        clear[pairs] = gap >= problem.body_clearance
-    return clear
+    gap = least_gap(arm, arm_segments, arm_at, robot, robot_segments, robot_at, problem.body_clearance, checked)
+    return gap >= problem.body_clearance
 
 
 def person_clear(problem: Problem, person_q: torch.Tensor, valid: torch.Tensor, robot_q: torch.Tensor) -> torch.Tensor:

@@ -105,3 +105,47 @@ def test_a_urdf_capsule_is_one_capsule_and_an_unknown_solid_is_refused():
     assert kept[2] == 0.065
     with pytest.raises(ValueError, match="mesh"):
         bounding_capsules("mesh", (1.0,), np.eye(3).tolist(), (0.0, 0.0, 0.0))
+
+
+def test_least_gap_of_placed_pairs_is_the_least_checked_gap_where_it_is_below_the_threshold():
+    """`kinematics.capsules.least_gap` over n pairs of placed sets (sphere bounds in the compiled kernel, exact
+    distances for the near pairs only) against every checked pair's exact gap: equal where the least gap is below
+    `below`, a lower bound not below it elsewhere; in several kernel calls as in one."""
+    from kinematics import capsules as placed
+
+    generator = torch.Generator().manual_seed(5)
+    A, B, m, b, n, below = 4, 6, 50, 30, 3000, 0.15
+    first = placed.CapsuleSet(
+        tuple(f"a{i}" for i in range(A)),
+        *(torch.zeros(A, 3) for _ in range(2)),
+        torch.rand(A, generator=generator, dtype=torch.float64) * 0.05,
+    )
+    second = placed.CapsuleSet(
+        tuple(f"b{j}" for j in range(B)),
+        *(torch.zeros(B, 3) for _ in range(2)),
+        torch.rand(B, generator=generator, dtype=torch.float64) * 0.05,
+    )
+
+    def segments(count: int, per: int) -> tuple[torch.Tensor, torch.Tensor]:  # 20 cm long, in a 1.5 m cube
+        start = 1.5 * torch.rand(count, per, 3, generator=generator, dtype=torch.float64)
+        return start, start + 0.2 * torch.nn.functional.normalize(
+            torch.randn(count, per, 3, generator=generator, dtype=torch.float64), dim=-1
+        )
+
+    segments1, segments2 = segments(m, A), segments(b, B)
+    at1, at2 = torch.randint(m, (n,), generator=generator), torch.randint(b, (n,), generator=generator)
+    checked = torch.rand(A, B, generator=generator) > 0.3
+    every = pairwise(
+        segments1[0][at1], segments1[1][at1], first.radius, segments2[0][at2], segments2[1][at2], second.radius, torch
+    )
+    exact = torch.where(checked, every, torch.inf).flatten(1).amin(-1)
+    gap = placed.least_gap(first, segments1, at1, second, segments2, at2, below, checked)
+    close = exact < below
+    assert 500 < int(close.sum()) < n - 500
+    torch.testing.assert_close(gap[close], exact[close], rtol=0, atol=1e-15)
+    assert (gap[~close] >= below).all() and (gap[~close] <= exact[~close] + 1e-15).all()
+    original, placed.PAIRS_PER_CALL = placed.PAIRS_PER_CALL, 700
+    try:
+        assert torch.equal(placed.least_gap(first, segments1, at1, second, segments2, at2, below, checked), gap)
+    finally:
+        placed.PAIRS_PER_CALL = original
