@@ -204,10 +204,9 @@ def _sort(values, n):  # fmt: skip
 
 
 @kernel()
-def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, intervals, count):  # fmt: skip
+def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, intervals, count, values):  # fmt: skip
     """Whether a group's joints are within their limits on some branch at some swivel angle, from its own
-    sorted cuts[:n] (0 first): tested at the midpoint of each arc between them."""
-    values = np.empty(12)
+    sorted cuts[:n] (0 first): tested at the midpoint of each arc between them (`values` [12] is scratch)."""
     for m in range(n):
         end = cuts[m + 1] if m + 1 < n else TWO_PI
         if end <= cuts[m]:
@@ -258,17 +257,16 @@ def workspace():
 @kernel()
 def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
                  interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
-    """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame: whether it has a
-    feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs x
-    `samples`; left as they are where it has none). `work` is a `workspace()`."""
+    """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
+    `within_reach` (its callers test that first: most targets fail it, and a call passes some 30 arrays): whether
+    it has a feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs
+    x `samples`; left as they are where it has none). `work` is a `workspace()`."""
     ref, coefficients, sinusoids, cuts, lengths_of_arcs, values, ok, feasible, share, cumulative, rotation, joints = (
         work
     )
     upper, fore = lengths[0], lengths[1]
     tolerance = 10.0 * math.pi * eps
     elbow_low, elbow_high = limits[3, 0], limits[3, 1]
-    if not within_reach(R, p, lengths, limits, bend, eps):
-        return False
     distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
     elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
 
@@ -329,7 +327,7 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine,
     for k in range(6, 12):
         _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
     _sort(cuts, 13)
-    if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count):
+    if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count, values):
         return False
     for k in range(6):
         _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
@@ -440,6 +438,8 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
             p[i] = p_all[b, i]
             for j in range(3):
                 R[i, j] = R_all[b, i, j]
+        if not within_reach(R, p, lengths, limits, bend, eps):
+            continue
         row = b if dense else count
         if solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
                         interval_count, bend, eps, work, q[row], valid[row], swivel[row], step[row]):  # fmt: skip

@@ -22,7 +22,7 @@ import torch
 
 from kinematics.compiled import kernel
 from kinematics.srs_ik import parameters, run_parts, solutions_per_target
-from kinematics.srs_kernel import solve_target, workspace
+from kinematics.srs_kernel import solve_target, within_reach, workspace
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
@@ -73,6 +73,8 @@ def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, 
             for j in range(3):
                 R[i, j] = rounded[i, j]
         solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
+        if not within_reach(R, p, lengths, limits, bend, eps):
+            continue
         if not solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
                             interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
             continue
