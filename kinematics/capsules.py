@@ -40,14 +40,21 @@ class CapsuleSet:
         index = torch.tensor(keep, dtype=torch.long)
         return CapsuleSet(tuple(self.links[i] for i in keep), self.start[index], self.end[index], self.radius[index])
 
-    def placed(self, frames: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        """Segments [..., C, 3] in the frames' reference: `frames[link]` [..., 4, 4] is each link's pose."""
+    def placed(
+        self, frames: Mapping[str, torch.Tensor], reference_T_root: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Segments [..., C, 3] in the frames' root, or in the reference of `reference_T_root` [4, 4] where given:
+        `frames[link]` [..., 4, 4] is each link's pose in the root. Entry by entry: batched 3 x 3 products are
+        slower than the arithmetic."""
         poses = torch.stack([frames[link] for link in self.links], -3)  # [..., C, 4, 4]
         rotation, origin = poses[..., :3, :3], poses[..., :3, 3]
-        start, end = (
-            (rotation @ points.to(poses.dtype)[..., None]).squeeze(-1) + origin for points in (self.start, self.end)
-        )
-        return start, end
+        segments = []
+        for points in (self.start.to(poses.dtype), self.end.to(poses.dtype)):
+            placed = origin + sum(rotation[..., :, k] * points[:, k, None] for k in range(3))
+            if reference_T_root is not None:
+                placed = placed @ reference_T_root[:3, :3].T.to(poses.dtype) + reference_T_root[:3, 3].to(poses.dtype)
+            segments.append(placed)
+        return segments[0], segments[1]
 
 
 def link_capsules(bodies: Mapping[str, LinkGeometry]) -> CapsuleSet:

@@ -50,17 +50,13 @@ def person_body(person: Person) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.T
 def person_arm(person: Person, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
     """The arm's capsules and their segments [..., A, 3] in `world` for configurations q [..., 7]."""
     _, arm_capsules = person_capsules(person.stature, person.side)
-    world_T_shoulder = person.world_T_shoulder.to(q.dtype)
-    frames = {link: world_T_shoulder @ pose for link, pose in link_frames(person.arm, q).items()}
-    return arm_capsules, arm_capsules.placed(frames)
+    return arm_capsules, arm_capsules.placed(link_frames(person.arm, q), person.world_T_shoulder)
 
 
 def robot_links(robot: RobotPlacement, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
     """The PR2's capsules and their segments [..., C, 3] in `world` for configurations q [..., 7]."""
     capsules = robot_capsules(robot.torso)
-    world_T_base = robot.world_T_base.to(q.dtype)
-    frames = {link: world_T_base @ pose for link, pose in link_frames(robot.arm, q).items()}
-    return capsules, capsules.placed(frames)
+    return capsules, capsules.placed(link_frames(robot.arm, q), robot.world_T_base)
 
 
 def robot_clear(problem: Problem, q: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
