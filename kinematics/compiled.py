@@ -1,7 +1,13 @@
 """The decorator of the compiled kernels (`kinematics.srs_kernel`, `kinematics.pr2_kernel`): Numba, free of the
 GIL, cached on disk where Numba finds a writable cache location (beside the sources, `NUMBA_CACHE_DIR`, the
 user's cache directory). Where none is writable (a read-only container, a user without a home) each process
-compiles them in memory instead of failing at import."""
+compiles them in memory instead of failing at import.
+
+Inlined kernels (`inline=True`) become part of their callers: Numba's own calls pass each array with its
+reference count (an atomic add and subtract per array per call, shared between the threads), which a call with
+some 30 arrays per target made a fifth of the human IK's time. Numba keys a cached kernel on its own file only,
+so after editing a kernel that another file's kernels call (`srs_kernel` from `srs_sums`), remove the stale
+cache (`kinematics/__pycache__/*.nbi`, `*.nbc`) before measuring."""
 
 from __future__ import annotations
 

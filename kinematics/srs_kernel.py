@@ -156,7 +156,7 @@ def _group_ok(values: np.ndarray, first: int, group: int, flip: int, wide, middl
     return False
 
 
-@kernel()
+@kernel(inline=True)
 def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
     """Joint values of one group from its Euler angles, shifted by multiples of 2pi into [low, low + 2pi) and
     clamped into the limits (written to out[joint0:joint0 + 3]); whether all lie within them (up to
@@ -222,7 +222,7 @@ def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, 
     return False
 
 
-@kernel()
+@kernel(inline=True)
 def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
     """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
     for row in range(3):
@@ -254,11 +254,11 @@ def workspace():
     )
 
 
-@kernel()
+@kernel(inline=True)
 def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
                  interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
     """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
-    `within_reach` (its callers test that first: most targets fail it, and a call passes some 30 arrays): whether
+    `within_reach` (`solve_range`, into which it is inlined, tests that first: most targets fail it): whether
     it has a feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs
     x `samples`; left as they are where it has none). `work` is a `workspace()`."""
     ref, coefficients, sinusoids, cuts, lengths_of_arcs, values, ok, feasible, share, cumulative, rotation, joints = (

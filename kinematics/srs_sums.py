@@ -22,10 +22,13 @@ import torch
 
 from kinematics.compiled import kernel
 from kinematics.srs_ik import parameters, run_parts, solutions_per_target
-from kinematics.srs_kernel import solve_target, within_reach, workspace
+from kinematics.srs_kernel import solve_range
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
+
+
+BLOCK = 64  # targets per call of the closed form: a call passes some 30 arrays (their reference counts)
 
 
 class TargetSums(NamedTuple):
@@ -50,54 +53,54 @@ def _product(A, B, out):
 
 @kernel()
 def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, lengths, signs, limits, rows, wide,
-               middle_sine, branches, intervals, interval_count, bend, eps, rest, weights, scale, lam, rounded, q,
-               valid, swivel, step, solutions, Z, E, S, least):  # fmt: skip
-    """Sums of targets `start:stop` (b = p * K + k) into solutions, Z, E, S and least [P * K]. `rounded` [3, 4],
-    q [N, 7], valid, swivel and step [N] are one target's scratch, of the IK's dtype."""
+               middle_sine, branches, intervals, interval_count, bend, eps, rest, weights, scale, lam, R_block,
+               p_block, found, q, valid, swivel, step, solutions, Z, E, S, least):  # fmt: skip
+    """Sums of targets `start:stop` (b = p * K + k) into solutions, Z, E, S and least [P * K], solved a block of
+    `BLOCK` at a time (`solve_range`: one call per block, not per target). R_block [BLOCK, 3, 3], p_block
+    [BLOCK, 3], q [BLOCK, N, 7], valid, swivel and step [BLOCK, N] are a block's scratch, of the IK's dtype, and
+    found [BLOCK] its solved targets."""
     K = object_T_palm.shape[0]
-    N = valid.shape[0]
-    work = workspace()
+    N = valid.shape[1]
     base_T_palm = np.empty((4, 4))
     base_T_palm[3, 0], base_T_palm[3, 1], base_T_palm[3, 2], base_T_palm[3, 3] = 0.0, 0.0, 0.0, 1.0
     base_T_hand = np.empty((3, 4))
-    R = np.empty((3, 3))
-    p = np.empty(3)
     cost = np.empty(N)
-    for b in range(start, stop):
-        _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
-        _product(base_T_palm, palm_T_hand, base_T_hand)
-        for i in range(3):
-            for j in range(4):
-                rounded[i, j] = base_T_hand[i, j]
-            p[i] = rounded[i, 3]
-            for j in range(3):
-                R[i, j] = rounded[i, j]
-        solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
-        if not within_reach(R, p, lengths, limits, bend, eps):
-            continue
-        if not solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
-                            interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
-            continue
-        low, found, total = math.inf, 0, 0.0
-        for n in range(N):
-            if valid[n]:
-                squares = 0.0
-                for j in range(7):
-                    difference = float(q[n, j]) - rest[j]
-                    squares += difference * difference * weights[j]
-                cost[n] = scale * math.sqrt(squares)
-                low = min(low, cost[n])
-                found += 1
-                total += cost[n]
-        if not found:
-            continue
-        weight_sum, weighted = 0.0, 0.0
-        for n in range(N):
-            if valid[n]:
-                weight = math.exp(-lam * (cost[n] - low))
-                weight_sum += weight
-                weighted += weight * cost[n]
-        solutions[b], Z[b], E[b], S[b], least[b] = float(found), weight_sum, weighted, total, low
+    for first in range(start, stop, BLOCK):
+        size = min(BLOCK, stop - first)
+        for t in range(size):
+            b = first + t
+            _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
+            _product(base_T_palm, palm_T_hand, base_T_hand)
+            for i in range(3):
+                p_block[t, i] = base_T_hand[i, 3]
+                for j in range(3):
+                    R_block[t, i, j] = base_T_hand[i, j]
+            solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
+        count = solve_range(R_block, p_block, 0, size, samples, lengths, signs, limits, rows, wide, middle_sine,
+                            branches, intervals, interval_count, bend, eps, False, found, q, valid, swivel,
+                            step)  # fmt: skip
+        for row in range(count):
+            b = first + found[row]
+            low, kept, total = math.inf, 0, 0.0
+            for n in range(N):
+                if valid[row, n]:
+                    squares = 0.0
+                    for j in range(7):
+                        difference = float(q[row, n, j]) - rest[j]
+                        squares += difference * difference * weights[j]
+                    cost[n] = scale * math.sqrt(squares)
+                    low = min(low, cost[n])
+                    kept += 1
+                    total += cost[n]
+            if not kept:
+                continue
+            weight_sum, weighted = 0.0, 0.0
+            for n in range(N):
+                if valid[row, n]:
+                    weight = math.exp(-lam * (cost[n] - low))
+                    weight_sum += weight
+                    weighted += weight * cost[n]
+            solutions[b], Z[b], E[b], S[b], least[b] = float(kept), weight_sum, weighted, total, low
 
 
 def target_sums(
@@ -132,11 +135,13 @@ def target_sums(
         if cancelled is not None and cancelled():
             return False
         scratch = (
-            np.empty((3, 4), numpy_dtype),
-            np.empty((N, 7), numpy_dtype),
-            np.empty(N, np.bool_),
-            np.empty(N, numpy_dtype),
-            np.empty(N, numpy_dtype),
+            np.empty((BLOCK, 3, 3), numpy_dtype),
+            np.empty((BLOCK, 3), numpy_dtype),
+            np.empty(BLOCK, np.int64),
+            np.empty((BLOCK, N, 7), numpy_dtype),
+            np.empty((BLOCK, N), np.bool_),
+            np.empty((BLOCK, N), numpy_dtype),
+            np.empty((BLOCK, N), numpy_dtype),
         )
         start, stop = targets.start + offset, targets.start + end
         sums_range(*arrays, start, stop, swivel_samples, *params, rest, weights, cost[2], lam, *scratch, *out)
