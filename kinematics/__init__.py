@@ -14,15 +14,16 @@ from kinematics.human import HumanArm
 from kinematics.numeric_ik import solve_numeric
 from kinematics.pr2 import PR2Arm
 from kinematics.pr2_ik import solve_pr2
+from kinematics.pr2_kernel import refine
 from kinematics.se3 import PoseError
 from kinematics.solution import IKSolution
 from kinematics.srs_sums import TargetSums, target_sums
 
 
 def compile_kernels() -> None:
-    """Compile both closed forms, and the human one's sums, for float32 and float64 targets, and the capsules'
-    sphere bounds (or load them from Numba's cache): a few seconds once, where the first plan of a process would
-    otherwise pay it."""
+    """Compile both closed forms (the PR2's refinement too), and the human one's sums, for float32 and float64
+    targets, and the capsules' sphere bounds (or load them from Numba's cache): once, where the first plan of a
+    process would otherwise pay it."""
     person, robot = HumanArm(), PR2Arm()
     palm = person.forward(torch.tensor([0.3, 0.2, 0.1, 1.2, 0.1, 0.1, 0.1], dtype=torch.float64))
     sums, identity = TargetSums(*(np.empty(1) for _ in range(5))), torch.eye(4, dtype=torch.float64)[None]
@@ -30,6 +31,9 @@ def compile_kernels() -> None:
         person.inverse(palm.to(dtype))
         target_sums(person, palm[None], identity, 16, (person.rest, person.weights, 1.0), 10.0, dtype, range(1), sums)
     solve_pr2(robot, robot.forward(torch.zeros(7, dtype=torch.float64)))
+    limits, roll = robot.joint_limits.double().numpy(), np.zeros(1)
+    refine(np.ones((1, 3)), np.eye(3)[None], roll, roll, robot.lift_offset, robot.upper_arm, robot.forearm, limits, 1,
+           np.empty((1, 7)), np.empty(1))  # fmt: skip
     centre, reach, at = np.zeros((1, 1, 3)), np.zeros((1, 1)), np.zeros(1, dtype=np.int64)
     checked, near, least = np.ones((1, 1), dtype=np.bool_), np.empty((1, 1, 1), dtype=np.bool_), np.empty(1)
     sphere_bounds(centre, reach, at, centre, reach, at, checked, 0.03, near, least)

@@ -27,6 +27,7 @@ import torch
 from kinematics.numeric_ik import POSITION_TOLERANCE, ROTATION_TOLERANCE
 from kinematics.pr2 import PR2Arm
 from kinematics.pr2_kernel import branches as compiled_branches
+from kinematics.pr2_kernel import refine as compiled_refine
 from kinematics.se3 import check_transforms, pose_error
 from kinematics.solution import IKSolution
 
@@ -37,7 +38,6 @@ REFINE_STARTS = 4  # roll samples of least violation around which a target witho
 REFINE_BELOW = 1.0
 REFINE_ITERATIONS = 48  # golden-section steps: the bracket shrinks by 0.618 each, to ~1e-11 rad
 LIMIT_TOLERANCE = 1e-5  # radians past a limit that still count as within it (then clamped; FK decides)
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 _BOUNDED = [0, 1, 2, 3, 5]  # every joint with limits (the upper-arm roll too)
 
 
@@ -128,30 +128,21 @@ def _refine(
     arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, low: torch.Tensor, high: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Golden-section search of roll in [low, high] [B] for the least violation of either branch: the best
-    solution seen q [B, 7] and its violation [B]; it stops early once every target's best violation is 0."""
-
-    def evaluate(roll: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        q, violation = _branches(arm, d, rotation, roll[:, None])
-        violation, branch = violation[:, 0].min(-1)
-        return q[torch.arange(roll.shape[0]), 0, branch], violation
-
-    left, right = high - _GOLDEN * (high - low), low + _GOLDEN * (high - low)
-    (q_left, f_left), (q_right, f_right) = evaluate(left), evaluate(right)
-    first = f_left <= f_right
-    best_q, best_f = torch.where(first[:, None], q_left, q_right), torch.minimum(f_left, f_right)
-    for _ in range(REFINE_ITERATIONS):
-        if not bool(best_f.any()):  # every target within its limits: violation >= 0, so no step can change best_q
-            break
-        keep = f_left <= f_right  # the least violation is in [low, right]: drop (right, high], else [low, left)
-        low, high = torch.where(keep, low, left), torch.where(keep, right, high)
-        new = torch.where(keep, high - _GOLDEN * (high - low), low + _GOLDEN * (high - low))
-        q_new, f_new = evaluate(new)
-        better = f_new < best_f  # the best point seen, not the bracket's end: violation is flat (0) where feasible
-        best_q, best_f = torch.where(better[:, None], q_new, best_q), torch.where(better, f_new, best_f)
-        left, right, f_left, f_right = (
-            torch.where(keep, new, right),
-            torch.where(keep, left, new),
-            torch.where(keep, f_new, f_right),
-            torch.where(keep, f_left, f_new),
-        )
-    return best_q, best_f
+    solution seen q [B, 7] and its violation [B]; each target stops once its best violation is 0
+    (`pr2_kernel.refine`)."""
+    B = d.shape[0]
+    q, violation = np.empty((B, 7)), np.empty(B)
+    compiled_refine(
+        d.contiguous().numpy(),
+        rotation.contiguous().numpy(),
+        low.contiguous().numpy(),
+        high.contiguous().numpy(),
+        arm.lift_offset,
+        arm.upper_arm,
+        arm.forearm,
+        arm.joint_limits.double().numpy(),
+        REFINE_ITERATIONS,
+        q,
+        violation,
+    )
+    return torch.from_numpy(q), torch.from_numpy(violation)

@@ -56,33 +56,61 @@ def test_deterministic_and_each_pose_answered_on_its_own(pr2):
         torch.testing.assert_close(alone.q[alone.valid], batch.q[i][batch.valid[i]], atol=1e-12, rtol=0)
 
 
-def test_the_refinement_stopping_once_every_target_is_within_its_limits_changes_no_solution(pr2, monkeypatch):
-    """The golden-section refinement stops once every target it refines has a solution within the limits: a target
-    that only refinement solves gets the same solution alone (where the refinement stops early) as beside a pose
-    just out of reach (the elbow 0.05 rad past its limit), whose refinement runs every step."""
-    evaluations: list[int] = []
-    branches = pr2_ik._branches
-    monkeypatch.setattr(pr2_ik, "_branches", lambda *args: evaluations.append(1) or branches(*args))
-    every_step = 1 + 2 + pr2_ik.REFINE_ITERATIONS  # the samples, the first bracket, then one per step
+def reference_refine(arm: PR2Arm, d: torch.Tensor, rotation: torch.Tensor, low: torch.Tensor, high: torch.Tensor):
+    """The golden-section search of the roll as torch operations over every target in step, all of them for every
+    step until each one's best violation is 0 (the implementation before the compiled one)."""
+    golden = (math.sqrt(5.0) - 1.0) / 2.0
+
+    def evaluate(roll: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        q, violation = pr2_ik._branches(arm, d, rotation, roll[:, None])
+        violation, branch = violation[:, 0].min(-1)
+        return q[torch.arange(roll.shape[0]), 0, branch], violation
+
+    left, right = high - golden * (high - low), low + golden * (high - low)
+    (q_left, f_left), (q_right, f_right) = evaluate(left), evaluate(right)
+    best_q, best_f = torch.where((f_left <= f_right)[:, None], q_left, q_right), torch.minimum(f_left, f_right)
+    for _ in range(pr2_ik.REFINE_ITERATIONS):
+        if not bool(best_f.any()):
+            break
+        keep = f_left <= f_right
+        low, high = torch.where(keep, low, left), torch.where(keep, right, high)
+        new = torch.where(keep, high - golden * (high - low), low + golden * (high - low))
+        q_new, f_new = evaluate(new)
+        better = f_new < best_f
+        best_q, best_f = torch.where(better[:, None], q_new, best_q), torch.where(better, f_new, best_f)
+        left, right, f_left, f_right = (
+            torch.where(keep, new, right),
+            torch.where(keep, left, new),
+            torch.where(keep, f_new, f_right),
+            torch.where(keep, f_left, f_new),
+        )
+    return best_q, best_f
+
+
+def test_the_compiled_refinement_is_the_golden_section_search_each_target_on_its_own(pr2):
+    """The refinement (`pr2_kernel.refine`, each target stopping once within its limits) gives, to the bit, the
+    torch search that steps every target until all are within their limits, for targets it solves and for a pose
+    just out of reach (the elbow 0.05 rad past its limit, which takes every step), and a target's answer alone is
+    its answer in the batch."""
     q = torch.tensor([-0.5, 0.3, -1.0, -1.2, 0.5, -0.8, 0.2], dtype=torch.float64)
     q[3] = pr2.joint_limits[3, 0] - 0.05
     out_of_reach = pr2.forward(q)
-    evaluations.clear()
-    assert not solve_pr2(pr2, out_of_reach).valid.any() and len(evaluations) == every_step
-    targets = reachable_poses(pr2, 2000, 35, 0.5)
-    solution = solve_pr2(pr2, targets)
-    refined = (~solution.valid[:, :-1].any(-1) & solution.valid[:, -1]).nonzero().squeeze(-1)
-    stopped_early = 0
-    for i in refined[:40].tolist():
-        evaluations.clear()
-        alone = solve_pr2(pr2, targets[i])
-        if len(evaluations) == every_step:
-            continue
-        beside = solve_pr2(pr2, torch.stack((targets[i], out_of_reach)))
-        assert bool(alone.valid[-1]) and bool(beside.valid[0, -1])
-        torch.testing.assert_close(alone.q[-1], beside.q[0, -1], atol=1e-12, rtol=0)
-        stopped_early += 1
-    assert stopped_early >= 1
+    targets = torch.cat((reachable_poses(pr2, 400, 35, 0.5), out_of_reach[None]))
+    d, rotation = pr2_ik._wrist_centre(pr2, targets)
+    low, high = (float(v) for v in pr2.joint_limits[2])
+    centre = low + (high - low) * torch.rand(
+        targets.shape[0], generator=torch.Generator().manual_seed(3), dtype=torch.float64
+    )
+    step = (high - low) / (pr2_ik.ROLL_SAMPLES - 1)
+    bracket = (centre - step).clamp_min(low), (centre + step).clamp_max(high)
+    q_compiled, f_compiled = pr2_ik._refine(pr2, d, rotation, *bracket)
+    q_reference, f_reference = reference_refine(pr2, d, rotation, *bracket)
+    assert torch.equal(q_compiled, q_reference) and torch.equal(f_compiled, f_reference)
+    solved = f_compiled == 0
+    assert 20 < int(solved.sum()) < targets.shape[0] - 20 and f_compiled[-1] > 0
+    for i in (0, int(solved.nonzero()[0]), targets.shape[0] - 1):
+        alone = pr2_ik._refine(pr2, d[i : i + 1], rotation[i : i + 1], bracket[0][i : i + 1], bracket[1][i : i + 1])
+        assert torch.equal(alone[0][0], q_compiled[i]) and torch.equal(alone[1][0], f_compiled[i])
 
 
 def test_unreachable_poses_have_no_solution(pr2):
