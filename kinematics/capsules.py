@@ -79,19 +79,6 @@ def link_capsules(bodies: Mapping[str, LinkGeometry]) -> CapsuleSet:
     )
 
 
-def gaps(
-    first: CapsuleSet,
-    first_segments: tuple[torch.Tensor, torch.Tensor],
-    second: CapsuleSet,
-    second_segments: tuple[torch.Tensor, torch.Tensor],
-) -> torch.Tensor:
-    """Gaps [..., A, B] (metres, negative where they overlap) between placed capsules of two sets (segments
-    [..., A, 3] and [..., B, 3], broadcast over the leading dimensions)."""
-    (start1, end1), (start2, end2) = first_segments, second_segments
-    dtype = start1.dtype
-    return distance.pairwise(start1, end1, first.radius.to(dtype), start2, end2, second.radius.to(dtype), torch)
-
-
 def link_frames(arm: SerialArm, q: torch.Tensor) -> dict[str, torch.Tensor]:
     """Every link's pose [..., 4, 4] in the arm's root for configurations q [..., dof] (forward kinematics)."""
     flat = q.reshape(-1, arm.dof)

@@ -17,7 +17,8 @@ from functools import lru_cache
 
 import torch
 
-from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules, link_frames
+from capsules import distance
+from kinematics.capsules import CapsuleSet, body_frames, least_gap, link_capsules, link_frames
 from service.core.problem import Problem
 from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 
@@ -122,21 +123,6 @@ class ClosestPair:
     distance: float
 
 
-def closest_pair(problem: Problem, robot_q: torch.Tensor, person_q: torch.Tensor) -> ClosestPair:
-    """The closest pair between the PR2 at robot_q [7] and the person (body and arm at person_q [7]), the hand
-    against the gripper left out as in `person_clear`."""
-    robot, robot_segments = robot_links(problem.robot, robot_q.to(torch.float64))
-    body, body_segments = person_body(problem.person)
-    arm, arm_segments = person_arm(problem.person, person_q.to(torch.float64))
-    body_gap = gaps(body, body_segments, robot, robot_segments)
-    arm_gap = torch.where(_checked_pairs(arm, robot), gaps(arm, arm_segments, robot, robot_segments), torch.inf)
-    gap = torch.cat((body_gap, arm_gap))
-    person_links = body.links + arm.links
-    flat = int(gap.argmin())
-    i, j = divmod(flat, len(robot))
-    return ClosestPair(robot.links[j], person_links[i], float(gap[i, j]))
-
-
 @dataclass(frozen=True)
 class PlacedCapsule:
     """A capsule of the person in `world` (segment `start`-`end` [3], `radius`), with the PR2 links that the
@@ -164,3 +150,17 @@ def person_in_world(person: Person, q: torch.Tensor) -> list[PlacedCapsule]:
         PlacedCapsule(link, start, end, radius, HAND_GRIPPER_LINKS if link.endswith("_hand") else ())
         for link, start, end, radius in rows
     ]
+
+
+def closest_pair(problem: Problem, robot_q: torch.Tensor, person: list[PlacedCapsule]) -> ClosestPair:
+    """The closest pair between the PR2 at robot_q [7] and the person's capsules in `world` (`person_in_world`),
+    each one's `unchecked_with` links left out as in `person_clear` (the hand against the gripper)."""
+    robot, (robot_start, robot_end) = robot_links(problem.robot, robot_q.to(torch.float64))
+    start, end = torch.stack([c.start for c in person]), torch.stack([c.end for c in person])
+    radius = torch.tensor([c.radius for c in person], dtype=torch.float64)
+    gap = distance.pairwise(start, end, radius, robot_start, robot_end, robot.radius, torch)  # [person, robot]
+    unchecked = torch.tensor([[link in c.unchecked_with for link in robot.links] for c in person])
+    gap = torch.where(unchecked, torch.inf, gap)
+    flat = int(gap.argmin())
+    i, j = divmod(flat, len(robot))
+    return ClosestPair(robot.links[j], person[i].link, float(gap[i, j]))

@@ -10,7 +10,7 @@ from functools import cached_property
 
 import torch
 
-from service.core.collision import ClosestPair, closest_pair, person_clear
+from service.core.collision import ClosestPair, PlacedCapsule, closest_pair, person_clear, person_in_world
 from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
 from service.core.masking import solution_metrics
@@ -79,6 +79,7 @@ class Detail:
     histogram: Histogram
     most_probable: int
     riskiest: int
+    person: list[PlacedCapsule]  # the person's capsules in `world`, the arm at the likeliest configuration
     closest: ClosestPair | None  # the closest robot-person pair at the likeliest configuration, given the PR2's
 
     @property
@@ -129,6 +130,7 @@ def describe(
     total = handover.cost + (goals.costs.expected[k] if goals is not None else 0.0)
     available = valid.any(-1)
     most_probable = int(handover.probability.argmax())
+    person = person_in_world(problem.person, handover.q[most_probable])
     return Detail(
         human=human,
         world_T_object=world_T_object,
@@ -142,7 +144,8 @@ def describe(
         histogram=histogram(cost[valid], problem.thresholds),
         most_probable=most_probable,
         riskiest=riskiest(handover.probability, total),
-        closest=closest_pair(problem, robot_q, handover.q[most_probable]) if robot_q is not None else None,
+        person=person,
+        closest=closest_pair(problem, robot_q, person) if robot_q is not None else None,
     )
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import torch
 
-from service.core.collision import person_in_world
 from service.core.costs import WeightedDistance
 from service.core.detail import Configurations, Detail
 from service.core.planner import Evaluation, Search, Selection
@@ -137,11 +136,11 @@ def plan(
             else None
         ),
         body_clearance=problem.body_clearance,
-        person_capsules=capsules(problem, detail),
+        person_capsules=capsules(detail),
     )
 
 
-def capsules(problem: Problem, detail: Detail) -> list[Capsule]:
+def capsules(detail: Detail) -> list[Capsule]:
     """The person's capsules in `world`, the arm in the likeliest configuration."""
     return [
         Capsule(
@@ -151,7 +150,7 @@ def capsules(problem: Problem, detail: Detail) -> list[Capsule]:
             radius=c.radius,
             unchecked_with=list(c.unchecked_with),
         )
-        for c in person_in_world(problem.person, detail.handover.q[detail.most_probable])
+        for c in detail.person
     ]
 
 
