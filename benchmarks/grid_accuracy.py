@@ -1,7 +1,9 @@
-"""What the search grids cost in accuracy: the default plan (mug, one goal) at several human grasp grids, swivel
-samples and handover orientations, each variant's best plans re-evaluated on a fine reference grid. Prints JSON.
+"""What the search grids cost in accuracy: the default plan (mug, one goal; or `--object` and `--goal`) at several
+human grasp grids, swivel samples and handover orientations, each variant's best plans re-evaluated on a fine
+reference grid. Prints JSON.
 
-    .venv/bin/python benchmarks/grid_accuracy.py [--top-k 5]
+    .venv/bin/python benchmarks/grid_accuracy.py [--top-k 5] [--object glass --goal table_front_upright]
+        [--variants "human 0.04 m / pi/8" ...]
 
 For each variant: its human IK targets, its scoring time (process CPU seconds, one torch thread, so that other
 work on the machine does not move it), its best plan's expected cost as the variant computes it and as the
@@ -37,6 +39,8 @@ def human(metres: float, radians: float, **more: Any) -> dict[str, Any]:
 VARIANTS: dict[str, dict[str, Any]] = {
     "human 0.02 m / pi/8 (issue 13's defaults)": human(0.02, math.pi / 8),
     "human 0.04 m / pi/8": human(0.04, math.pi / 8),
+    "human 0.02 m / pi/6": human(0.02, math.pi / 6),
+    "human 0.02 m / pi/7": human(0.02, math.pi / 7),
     "human 0.04 m / pi/6": human(0.04, math.pi / 6),
     "human 0.04 m / pi/4": human(0.04, math.pi / 4),
     "human 0.04 m / pi/6, 8 swivel samples": human(0.04, math.pi / 6, swivel_samples=8),
@@ -47,9 +51,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
-def chosen(body: dict[str, Any], top_k: int) -> dict[str, Any]:
-    """Plan `body`; its best plans as (world_T_object, object_T_tool) with the variant's own expected cost."""
-    request = PlanRequest.model_validate(BASE | body | {"top_k": top_k})
+def chosen(base: dict[str, Any], body: dict[str, Any], top_k: int) -> dict[str, Any]:
+    """Plan `body` on `base`; its best plans as (world_T_object, object_T_tool) with the variant's own expected
+    cost."""
+    request = PlanRequest.model_validate(base | body | {"top_k": top_k})
     problem = build_problem(request)
     cpu = time.process_time()
     scored = planner.search(problem, region(request.region))
@@ -82,10 +87,17 @@ def same_candidate(a: tuple, b: tuple) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--top-k", type=int, default=5)
+    parser.add_argument("--object", default=BASE["object"])
+    parser.add_argument("--goal", default=BASE["goals"][0])
+    parser.add_argument(
+        "--variants", nargs="+", choices=list(VARIANTS), help="a subset (the defaults and the reference always)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
-    reference = build_problem(PlanRequest.model_validate(BASE | REFERENCE))
-    results = {name: chosen(body, args.top_k) for name, body in VARIANTS.items()}
+    base = {"object": args.object, "goals": [args.goal]}
+    reference = build_problem(PlanRequest.model_validate(base | REFERENCE))
+    names = [name for name in VARIANTS if args.variants is None or name in {*args.variants, "defaults", "reference"}]
+    results = {name: chosen(base, VARIANTS[name], args.top_k) for name in names}
     default_plans = results["defaults"]["plans"]
     rechecked_all = {
         name: [reference_expected(reference, pose, tool) for pose, tool, _ in result["plans"]]
@@ -112,7 +124,14 @@ def main() -> None:
         )
     print(
         json.dumps(
-            {"benchmark": "grid_accuracy", "top_k": args.top_k, "reference": REFERENCE, "variants": rows}, indent=2
+            {
+                "benchmark": "grid_accuracy",
+                "request": base,
+                "top_k": args.top_k,
+                "reference": REFERENCE,
+                "variants": rows,
+            },
+            indent=2,
         )
     )
 

@@ -10,7 +10,7 @@ from typing_extensions import Annotated
 
 from clients.ros import Wire
 from service.wire import RegionSpec
-from service.wire.fields import RESOLUTION_DEFAULT, help_of
+from service.wire.fields import HUMAN_RESOLUTION_DEFAULT, ROBOT_RESOLUTION_DEFAULT, help_of
 from service.wire.zenoh import DEFAULT_ENDPOINT
 from service.wire.zenoh import Mode as ZenohMode
 
@@ -69,7 +69,9 @@ def plan(
     resolution: Annotated[
         Optional[Tuple[float, float]],
         typer.Option(
-            metavar="METRES RADIANS", help=f"Human and robot grasp grid spacing (default {RESOLUTION_DEFAULT})."
+            metavar="METRES RADIANS",
+            help=f"The person's and the robot's grasp grid spacing (default {HUMAN_RESOLUTION_DEFAULT} and "
+            f"{ROBOT_RESOLUTION_DEFAULT}).",
         ),
     ] = None,
     region: Region = None,

@@ -8,14 +8,24 @@ import typer
 
 from service.batch.engine import Engine, EngineError
 from service.wire import PlanRequest, ProblemSpec, RegionSpec
-from service.wire.fields import RESOLUTION_DEFAULT, help_of
+from service.wire.fields import HUMAN_RESOLUTION_DEFAULT, ROBOT_RESOLUTION_DEFAULT, help_of
 
 Goals = Annotated[list[str] | None, typer.Option("--goal", "-g", help="A goal of the object; repeatable.")]
 Region = Annotated[tuple[int, int, int] | None, typer.Option(metavar="NX NY NZ", help=help_of(RegionSpec, "counts"))]
 Orientations = Annotated[int | None, typer.Option(help=help_of(RegionSpec, "orientations"))]
 Resolution = Annotated[
     tuple[float, float] | None,
-    typer.Option(metavar="METRES RADIANS", help=f"Grasp grid spacing (default {RESOLUTION_DEFAULT})."),
+    typer.Option(
+        metavar="METRES RADIANS", help=f"The person's grasp grid spacing (default {HUMAN_RESOLUTION_DEFAULT})."
+    ),
+]
+StudyResolution = Annotated[
+    tuple[float, float] | None,
+    typer.Option(
+        metavar="METRES RADIANS",
+        help=f"The person's and the robot's grasp grid spacing (default {HUMAN_RESOLUTION_DEFAULT} and "
+        f"{ROBOT_RESOLUTION_DEFAULT}).",
+    ),
 ]
 TopK = Annotated[int | None, typer.Option(help=help_of(PlanRequest, "top_k"))]
 Seed = Annotated[int | None, typer.Option(help=help_of(ProblemSpec, "seed"))]

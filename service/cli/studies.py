@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from service.cli.options import Orientations, Processes, Ray, Resolution, Seed, TorchThreads, engine, set_fields
+from service.cli.options import Orientations, Processes, Ray, Seed, StudyResolution, TorchThreads, engine, set_fields
 from service.wire import PlanRequest
 
 study_app = typer.Typer(help="Reproduce the paper's studies as report folders.", no_args_is_help=True)
@@ -39,7 +39,7 @@ def case(
     out: Out = None,
     goal: Annotated[str, typer.Option(help="The mug goal of the second case study.")] = "rack_front_upside_down",
     orientations: Orientations = None,
-    resolution: Resolution = None,
+    resolution: StudyResolution = None,
     seed: Seed = None,
     processes: Processes = None,
     ray: Ray = None,
@@ -60,7 +60,7 @@ def simulation(
     objects: Annotated[list[str] | None, typer.Option("--object", help="Objects (default: all four).")] = None,
     goals_per_object: Annotated[int | None, typer.Option(min=1, help="First goals of each object.")] = None,
     orientations: Orientations = None,
-    resolution: Resolution = None,
+    resolution: StudyResolution = None,
     seed: Seed = None,
     processes: Processes = None,
     ray: Ray = None,
@@ -87,7 +87,7 @@ def users(
     people: Annotated[int, typer.Option(min=2, help="Simulated people.")] = 12,
     goals: Annotated[int | None, typer.Option(min=1, help="First user-study goals (default: all ten).")] = None,
     orientations: Orientations = None,
-    resolution: Resolution = None,
+    resolution: StudyResolution = None,
     seed: Seed = None,
     processes: Processes = None,
     ray: Ray = None,
@@ -110,7 +110,7 @@ def personalization(
     people: Annotated[int, typer.Option(min=2, help="Simulated people.")] = 4,
     goal: Annotated[str, typer.Option(help="The mug goal planned for.")] = "shelf_right_upright",
     orientations: Orientations = None,
-    resolution: Resolution = None,
+    resolution: StudyResolution = None,
     seed: Seed = None,
 ) -> None:
     """Fit simulated people's models from n = 0-20 observed handovers, plan for the fits, and compare their true

@@ -27,7 +27,12 @@ def help_of(model: Type[BaseModel], field: str) -> str:
     return f"{description.rstrip('.')} (default {shown(default(model, field))})."
 
 
-RESOLUTION_DEFAULT = shown((default(Resolution, "metres"), default(Resolution, "radians")))
+def _grid(resolution: Resolution) -> str:
+    return shown((resolution.metres, resolution.radians))
+
+
+HUMAN_RESOLUTION_DEFAULT = _grid(default(PlanRequest, "human_resolution"))
+ROBOT_RESOLUTION_DEFAULT = _grid(default(PlanRequest, "robot_resolution"))
 
 
 def plan_request(

@@ -10,7 +10,7 @@ from typing_extensions import Annotated
 
 from service.wire.geometry import Angle, Pose, Strict
 from service.wire.objects import ObjectSpec
-from service.wire.requests import MAX_COST, PersonSpec, PlanRequest, ProblemSpec, Resolution
+from service.wire.requests import HUMAN_RESOLUTION, MAX_COST, PersonSpec, PlanRequest, ProblemSpec, Resolution
 
 MAX_OBSERVATIONS = 200
 Spread = Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]
@@ -97,7 +97,7 @@ class FitRequest(Strict):
             description="Fewer observations than this give the prior, with a warning.",
         ),
     ] = 1
-    human_resolution: Annotated[Resolution, Field(description="Human grasp grid spacing.")] = Resolution()
+    human_resolution: Annotated[Resolution, Field(description="Human grasp grid spacing.")] = HUMAN_RESOLUTION
     swivel_samples: Annotated[int, Field(ge=1, le=256, description="Swivel samples of the human IK.")] = 16
     clearance: Annotated[
         float,

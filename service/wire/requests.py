@@ -53,7 +53,8 @@ class RegionSpec(Strict):
 
 
 class Resolution(Strict):
-    """Largest grid spacing over a TSR's bounds: metres for x y z, radians for roll pitch yaw."""
+    """Largest grid spacing over a TSR's bounds: metres for x y z, radians for roll pitch yaw (the defaults are the
+    robot's grid; `HUMAN_RESOLUTION` is the person's)."""
 
     metres: Annotated[
         float, Field(ge=1e-3, le=10.0, allow_inf_nan=False, description="Grid spacing of x, y, z, metres.")
@@ -62,6 +63,12 @@ class Resolution(Strict):
         float,
         Field(ge=1e-3, le=2 * math.pi, allow_inf_nan=False, description="Grid spacing of roll, pitch, yaw, radians."),
     ] = math.pi / 8
+
+
+# The person's grasp grid: 4 cm, pi/8. On the five requests of docs/planning.md's grid table it plans as well as
+# 2 cm (each best plan the best any grid found, on a 1 cm / pi/16 reference grid; its expected cost's error within
+# 0.3 points of 2 cm's) with 22-31 % fewer grasps; a translation range of up to 4 cm is sampled at its two ends.
+HUMAN_RESOLUTION = Resolution(metres=0.04)
 
 
 class WeightedDistanceCost(Strict):
@@ -131,7 +138,7 @@ class ProblemSpec(Strict):
     )
     person: Annotated[PersonSpec, Field(description="The person's model and place.")] = PersonSpec()
     robot: Annotated[RobotSpec, Field(description="The PR2's place and torso lift.")] = RobotSpec()
-    human_resolution: Annotated[Resolution, Field(description="Human grasp grid spacing.")] = Resolution()
+    human_resolution: Annotated[Resolution, Field(description="Human grasp grid spacing.")] = HUMAN_RESOLUTION
     robot_resolution: Annotated[Resolution, Field(description="Robot grasp grid spacing.")] = Resolution()
     swivel_samples: Annotated[int, Field(ge=1, le=256, description="Swivel samples of the human IK.")] = 16
     clearance: Annotated[

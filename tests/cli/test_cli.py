@@ -37,7 +37,9 @@ def test_plan_draws_the_best_plan_and_study_commands_are_mounted(tmp_path):
 
 def test_help_shows_the_wire_defaults():
     text = " ".join(runner.invoke(app, ["plan", "--help"], env={"COLUMNS": "300"}).output.split())
-    assert "(default 3 3 3)" in text and "(default 32)" in text and "(default 0.02 0.3927)" in text
+    assert "(default 3 3 3)" in text and "(default 32)" in text and "grid spacing (default 0.04 0.3927)" in text
+    studies = " ".join(runner.invoke(app, ["study", "case", "--help"], env={"COLUMNS": "300"}).output.split())
+    assert "(default 0.04 0.3927 and 0.02 0.3927)" in studies
 
 
 def test_serve_options_override_the_variables(monkeypatch):

@@ -68,7 +68,7 @@ def size_of(request, region=None):
 @pytest.mark.parametrize(
     ("name", "value", "what", "env"),
     [
-        ("max_ik_solutions", 11_943_360, "human IK solutions", "HANDOVER_LIMITS_MAX_IK_SOLUTIONS"),
+        ("max_ik_solutions", 9_270_720, "human IK solutions", "HANDOVER_LIMITS_MAX_IK_SOLUTIONS"),
         ("max_request_memory_mb", None, "MB of estimated peak memory", "HANDOVER_LIMITS_MAX_REQUEST_MEMORY_MB"),
     ],
 )
@@ -76,7 +76,7 @@ def test_each_new_plan_limit_refuses_naming_itself(name, value, what, env):
     request = PlanRequest(object="mug", goals=["shelf_right_upright"])
     size = size_of(request)
     counted = getattr(size, name.removeprefix("max_").replace("request_", ""))
-    assert value is None or counted == value  # (864 poses + 1 goal + 5 plans) x 429 grasps x 32 solutions
+    assert value is None or counted == value  # (864 poses + 1 goal + 5 plans) x 333 grasps x 32 solutions
     admit(request, request.region, LimitSettings(**{name: counted}))
     with pytest.raises(
         LimitError, match=rf"the search has {counted:,} {what} \(.*\), above .*limit of {counted - 1:,}"
@@ -89,12 +89,12 @@ def test_each_new_plan_limit_refuses_naming_itself(name, value, what, env):
 def test_an_evaluation_is_refused_for_the_configurations_it_would_list():
     request = EvaluateRequest(object="mug", goals=["shelf_right_upright"] * 3, world_T_object=POSE, object_T_tool=TOOL)
     size = size_of(request)
-    assert size.listed_configurations == 429 * 32 * (1 + 3) and size.handover_poses == 1 and size.described == 1
+    assert size.listed_configurations == 333 * 32 * (1 + 3) and size.handover_poses == 1 and size.described == 1
     admit(request, ONE_POSE, LimitSettings(max_listed_configurations=size.listed_configurations))
     with pytest.raises(
         LimitError,
-        match=r"54,912 configurations to list \(429 human grasps x 32 solutions each x \(the handover \+ 3 goals\)\), "
-        r"above this server's limit of 54,911 "
+        match=r"42,624 configurations to list \(333 human grasps x 32 solutions each x \(the handover \+ 3 goals\)\), "
+        r"above this server's limit of 42,623 "
         r"\(limits.max_listed_configurations, HANDOVER_LIMITS_MAX_LISTED_CONFIGURATIONS\)",
     ):
         admit(request, ONE_POSE, LimitSettings(max_listed_configurations=size.listed_configurations - 1))
@@ -103,18 +103,18 @@ def test_an_evaluation_is_refused_for_the_configurations_it_would_list():
 
 
 def test_the_measured_pathological_requests_are_refused_before_any_work():
-    # 3,700 goal names x 429 grasps: 2.0 M IK targets (inside max_human_ik_targets), as many as the 13,000 goals x 143
+    # 5,000 goal names x 333 grasps: 2.0 M IK targets (inside max_human_ik_targets), as many as the 13,000 goals x 143
     # grasps of the mug's earlier TSRs, which ran 52-110 s and peaked at 6.2 GB.
-    many_goals = PlanRequest(object="mug", goals=["shelf_right_upright"] * 3_700)
+    many_goals = PlanRequest(object="mug", goals=["shelf_right_upright"] * 5_000)
     size = size_of(many_goals)
     assert size.human_ik_targets <= LimitSettings().max_human_ik_targets
     with pytest.raises(
-        LimitError, match=r"MB of estimated peak memory \(base .* goal solutions 1,9\d{2} MB .*limits.max_"
+        LimitError, match=r"MB of estimated peak memory \(base .* goal solutions 2,0\d{2} MB .*limits.max_"
     ):
         admit(many_goals, many_goals.region, LimitSettings())
-    # 256 swivel samples over 64 orientations: 1,733 targets x 429 grasps x 512 solutions each.
+    # 256 swivel samples over 64 orientations: 1,733 targets x 333 grasps x 512 solutions each.
     request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [3, 3, 3], "orientations": 64})
-    with pytest.raises(LimitError, match=r"380,649,984 human IK solutions .*\(limits\.max_ik_solutions, "):
+    with pytest.raises(LimitError, match=r"295,469,568 human IK solutions .*\(limits\.max_ik_solutions, "):
         admit(request, request.region, LimitSettings())
 
 
