@@ -29,6 +29,7 @@ from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.poses import matrix_to_pose
 from service.runtime.problems import build_problem, region
 from service.studies.report import Report
+from service.studies.streams import stream_seed
 from service.wire import EvaluateRequest, PlanRequest, RegionSpec
 from service.wire.fit import FitRequest, ObservedHandover, personalised
 from service.wire.fit import PersonModel as WirePersonModel
@@ -64,15 +65,16 @@ def draw_model(nominal: PersonModel, limits: torch.Tensor, generator: torch.Gene
 
 def people(request: PlanRequest, count: int, handovers: int = max(SIZES)) -> list[SimulatedPerson]:
     """`count` people drawn with the request's seed, each with `handovers` observed handovers of random
-    candidates (with their joint angles; the grasp-only condition drops them)."""
+    candidates (with their joint angles; the grasp-only condition drops them); person k's model and draws from a
+    stream of its own (`stream_seed(seed, k)`)."""
     problem = build_problem(request)
     grasps = discretise_grasps(problem)
     poses = region(request.region).poses(problem.person)
     arm = problem.person.arm
     nominal = PersonModel(request.rationality, arm.weights, arm.rest)
-    generator = torch.Generator().manual_seed(request.seed)
     crowd = []
-    for _ in range(count):
+    for k in range(count):
+        generator = torch.Generator().manual_seed(stream_seed(request.seed, k))
         model = draw_model(nominal, arm.joint_limits.to(torch.float64), generator)
         draws = 4 * handovers  # candidates that leave no configuration are drawn again
         p = torch.randint(poses.shape[0], (draws,), generator=generator)

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy
 import torch
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -31,6 +30,7 @@ from service.core.scene import Person
 from service.runtime.catalog import builtin_object
 from service.runtime.problems import build_problem, region
 from service.studies.report import Report
+from service.studies.streams import stream_seed
 from service.wire import PlanRequest, WeightedDistanceCost
 
 METRICS = ("feasibility", "expected")
@@ -117,20 +117,13 @@ def _choose(
     return choice // valid.shape[1]
 
 
-def choice_seed(seed: int, goal_index: int) -> int:
-    """The seed of the simulated people's choices at a goal: a stream of its own per goal (NumPy's
-    SeedSequence of the request's seed and the goal's index), so that no goal's draws depend on the others' or
-    on where and in which order the goals run."""
-    return int(numpy.random.SeedSequence((seed, goal_index)).generate_state(1, numpy.uint64)[0])
-
-
 def goal_rows(task: tuple[PlanRequest, str, int, int]) -> list[dict]:
     """One goal of the study, (request, goal, its index, people): a row per (metric, knowledge, person) who
     took a grasp, with the TSR they took and its objective measures."""
     request, goal, goal_index, people = task
     base = build_problem(request.model_copy(update={"goals": []}))
     crowd = population(people, request.seed, base.person)
-    generator = torch.Generator().manual_seed(choice_seed(request.seed, goal_index))
+    generator = torch.Generator().manual_seed(stream_seed(request.seed, goal_index))  # the goal's choices
     at_goal = request.model_copy(update={"goals": [goal]})
     model = build_problem(at_goal)
     scored = search(model, region(request.region))

@@ -44,3 +44,13 @@ def test_the_report_has_every_condition_the_learning_curve_and_the_recovery(tmp_
     assert all(s["gain_over_nominal"] == 0.0 for s in summary if s["n"] == 0)
     assert all(s["excess_over_oracle"] >= -1e-6 for s in summary)
     assert "## Parameters" in report.read_text()
+
+
+def test_each_simulated_person_is_the_same_whatever_the_grid_and_the_crowd():
+    """Person k's true model comes from a stream of its own: neither the grasp grid (how many draws the earlier
+    people's choices took) nor how many people are drawn changes it; another seed does."""
+    finer = SMALL.model_copy(update={"human_resolution": SMALL.human_resolution.model_copy(update={"radians": 0.5})})
+    models = [person.model for person in people(SMALL, 3)]
+    assert [person.model for person in people(finer, 3)] == models
+    assert [person.model for person in people(SMALL, 2)] == models[:2]
+    assert people(SMALL.model_copy(update={"seed": 1}), 1)[0].model != models[0]
