@@ -79,6 +79,18 @@ def link_capsules(bodies: Mapping[str, LinkGeometry]) -> CapsuleSet:
     )
 
 
+def gaps(
+    first_segments: tuple[torch.Tensor, torch.Tensor],
+    first_radius: torch.Tensor,
+    second_segments: tuple[torch.Tensor, torch.Tensor],
+    second_radius: torch.Tensor,
+) -> torch.Tensor:
+    """Gaps [A, B] (metres, negative where they overlap) between placed capsules: segments [A, 3] with radii [A],
+    and [B, 3] with [B]."""
+    (start1, end1), (start2, end2) = first_segments, second_segments
+    return distance.pairwise(start1, end1, first_radius, start2, end2, second_radius, torch)
+
+
 def link_frames(arm: SerialArm, q: torch.Tensor) -> dict[str, torch.Tensor]:
     """Every link's pose [..., 4, 4] in the arm's root for configurations q [..., dof] (forward kinematics)."""
     flat = q.reshape(-1, arm.dof)

@@ -17,8 +17,7 @@ from functools import lru_cache
 
 import torch
 
-from capsules import distance
-from kinematics.capsules import CapsuleSet, body_frames, least_gap, link_capsules, link_frames
+from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules, link_frames
 from service.core.problem import Problem
 from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 
@@ -158,7 +157,7 @@ def closest_pair(problem: Problem, robot_q: torch.Tensor, person: list[PlacedCap
     robot, (robot_start, robot_end) = robot_links(problem.robot, robot_q.to(torch.float64))
     start, end = torch.stack([c.start for c in person]), torch.stack([c.end for c in person])
     radius = torch.tensor([c.radius for c in person], dtype=torch.float64)
-    gap = distance.pairwise(start, end, radius, robot_start, robot_end, robot.radius, torch)  # [person, robot]
+    gap = gaps((start, end), radius, (robot_start, robot_end), robot.radius)  # [person, robot]
     unchecked = torch.tensor([[link in c.unchecked_with for link in robot.links] for c in person])
     gap = torch.where(unchecked, torch.inf, gap)
     flat = int(gap.argmin())
