@@ -37,7 +37,7 @@ def human(metres: float, radians: float, **more: Any) -> dict[str, Any]:
 
 
 VARIANTS: dict[str, dict[str, Any]] = {
-    "human 0.02 m / pi/8 (issue 13's defaults)": human(0.02, math.pi / 8),
+    "human 0.02 m / pi/8 (the default before 2026-12-19)": human(0.02, math.pi / 8),
     "human 0.04 m / pi/8": human(0.04, math.pi / 8),
     "human 0.02 m / pi/6": human(0.02, math.pi / 6),
     "human 0.02 m / pi/7": human(0.02, math.pi / 7),
