@@ -112,8 +112,10 @@ def branches(d, rotation, roll, lift_offset, upper, fore, limits, q, violation):
 
 
 @kernel(inline=True)
-def _least(violation):  # fmt: skip
-    """The branch of least violation of a pair [2] (the first on a tie; NaN counts as least, as torch's `min`)."""
+def _least_at(d, rotation, t, t3, offset, a, b, limits, R, step, product, forearm_R, q, violation):  # fmt: skip
+    """`_both_branches` of target t at roll t3 into q [2, 7] and violation [2], and the branch of least violation
+    (the first on a tie; NaN counts as least, as torch's `min`)."""
+    _both_branches(d, rotation, t, t3, offset, a, b, limits, R, step, product, forearm_R, q, violation)
     first, second = violation[0], violation[1]
     return 1 if (second < first or (math.isnan(second) and not math.isnan(first))) else 0
 
@@ -135,16 +137,12 @@ def refine(d, rotation, low, high, lift_offset, upper, fore, limits, iterations,
     for t in range(d.shape[0]):
         lo, hi = low[t], high[t]
         left, right = hi - GOLDEN * (hi - lo), lo + GOLDEN * (hi - lo)
-        _both_branches(
-            d, rotation, t, left, lift_offset, upper, fore, limits, R, step, product, forearm_R, pair_q, pair_violation
-        )
-        branch = _least(pair_violation)
+        branch = _least_at(d, rotation, t, left, lift_offset, upper, fore, limits, R, step, product, forearm_R,
+                           pair_q, pair_violation)  # fmt: skip
         f_left = pair_violation[branch]
         q_left[:] = pair_q[branch]
-        _both_branches(
-            d, rotation, t, right, lift_offset, upper, fore, limits, R, step, product, forearm_R, pair_q, pair_violation
-        )
-        branch = _least(pair_violation)
+        branch = _least_at(d, rotation, t, right, lift_offset, upper, fore, limits, R, step, product, forearm_R,
+                           pair_q, pair_violation)  # fmt: skip
         f_right = pair_violation[branch]
         q_right[:] = pair_q[branch]
         q[t] = q_left if f_left <= f_right else q_right
@@ -158,23 +156,8 @@ def refine(d, rotation, low, high, lift_offset, upper, fore, limits, iterations,
             else:
                 lo = left
             new = hi - GOLDEN * (hi - lo) if keep else lo + GOLDEN * (hi - lo)
-            _both_branches(
-                d,
-                rotation,
-                t,
-                new,
-                lift_offset,
-                upper,
-                fore,
-                limits,
-                R,
-                step,
-                product,
-                forearm_R,
-                pair_q,
-                pair_violation,
-            )
-            branch = _least(pair_violation)
+            branch = _least_at(d, rotation, t, new, lift_offset, upper, fore, limits, R, step, product, forearm_R,
+                               pair_q, pair_violation)  # fmt: skip
             f_new = pair_violation[branch]
             if f_new < best:  # the best point seen, not the bracket's end: violation is flat (0) where feasible
                 best = f_new
