@@ -7,8 +7,9 @@ al. (T-RO 2008), the elbow angle follows from the shoulder-wrist distance and, f
 elbow about the shoulder-wrist line, the shoulder and wrist rotations are affine in (sin psi, cos psi):
 `R03(psi) = A sin psi + B cos psi + C`. Each joint reaches one of its limits only where a sinusoid in psi
 vanishes, so the roots of those sinusoids cut the swivel circle into arcs on which feasibility is constant; the
-solver tests one point per arc and spreads the requested samples over the feasible arcs, giving every feasible
-interval at least one sample while there are fewer intervals than samples. The per-target work is the compiled
+solver evaluates the sinusoids at one point, follows their signs from arc to arc (each root changes one) and looks
+each arc's feasibility up by that sign pattern, then spreads the requested samples over the feasible arcs, giving
+every feasible interval at least one sample while there are fewer intervals than samples. The per-target work is the compiled
 kernel of `kinematics.srs_kernel`; this module holds the geometry, the kernel's parameters and the batching.
 """
 
@@ -28,7 +29,7 @@ import torch
 
 from kinematics.se3 import PoseError, rot_x, rot_y, rot_z
 from kinematics.solution import IKSolution
-from kinematics.srs_kernel import NO_BEND_TEST, Parameters, solve_range
+from kinematics.srs_kernel import NO_BEND_TEST, Parameters, group_tables, solve_range
 
 TWO_PI = 2.0 * math.pi
 PART = 2048  # targets per kernel call: the unit of work that the threads share
@@ -144,8 +145,11 @@ def _limit_rows(euler_limits: torch.Tensor, entries: tuple) -> list[tuple[float,
     return rows
 
 
-def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
-    """The kernel's description of an arm, for targets of `dtype` (its tolerances scale with the dtype's eps)."""
+def group_limits(geometry: SRSGeometry) -> tuple[np.ndarray, ...]:
+    """The limit sinusoids' rows [12, 5] and the branch slots [2, 2] of `Parameters`, and the inputs of the
+    kernel's limit test per group (`kinematics.srs_kernel.group_tables`): whether each Euler range is wider
+    than pi [2, 3], the sine of each middle angle's lower limit [2], and the sine intervals of the middle angle
+    [2, 2, 5, 2] with their counts [2, 2] per group and branch."""
     rows, wide, middle_sine = [], [], []
     branches = -np.ones((2, 2), dtype=np.int64)
     intervals, counts = np.zeros((2, 2, 5, 2)), np.zeros((2, 2), dtype=np.int64)
@@ -161,6 +165,12 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
             found = _middle_sine_intervals(low, high, flip)
             counts[group, int(flip)] = len(found)
             intervals[group, int(flip), : len(found)] = np.array(found).reshape(-1, 2)
+    return np.array(rows), branches, np.array(wide), np.array(middle_sine), intervals, counts
+
+
+def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
+    """The kernel's description of an arm, for targets of `dtype` (its tolerances scale with the dtype's eps)."""
+    rows, branches, *limit_test = group_limits(geometry)
     # The hand-bend test needs both bend angles within a quarter turn, on the first wrist branch only.
     wrist_limits = geometry.euler_limits(WRIST).double()
     bend = wrist_limits[1:].abs().amax(-1)
@@ -169,12 +179,9 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
         lengths=np.array([geometry.upper, geometry.fore]),
         signs=np.array(geometry.signs, dtype=np.float64),
         limits=geometry.limits.double().numpy().copy(),
-        rows=np.array(rows),
-        wide=np.array(wide),
-        middle_sine=np.array(middle_sine),
+        rows=rows,
         branches=branches,
-        intervals=intervals,
-        interval_count=counts,
+        tables=group_tables(rows, branches, *limit_test),
         bend=math.cos(bend[0]) * math.cos(bend[1]) if usable else NO_BEND_TEST,
         eps=float(torch.finfo(dtype).eps),
     )

@@ -26,22 +26,18 @@ NO_BEND_TEST = -3.0  # `Parameters.bend` where the hand-bend test does not apply
 class Parameters(NamedTuple):
     """An SRS arm for the kernel. `lengths` (upper, fore); `signs` [7]; `limits` [7, 2] of the joints;
     `rows` [12, 5]: each limit sinusoid as (y entry, x entry, y weight, x weight, offset) on the flat 3 x 3
-    entries of its group's rotation (shoulder rows 0-5, wrist rows 6-11); `wide` [2, 3]: whether an Euler range
-    is wider than pi; `middle_sine` [2]: the sine of the lower limit of each group's middle Euler angle;
-    `branches` [2, 2]: the Euler branches each group allows, in slots (0: cos(middle) >= 0, 1: the other; -1:
-    an empty slot); `intervals` [2, 2, 5, 2] with `interval_count` [2, 2]: the sine intervals of the middle
-    angle per group and branch; `bend`: the hand-bend test's cosine bound (`NO_BEND_TEST` where it does not
+    entries of its group's rotation (shoulder rows 0-5, wrist rows 6-11); `branches` [2, 2]: the Euler branches
+    each group allows, in slots (0: cos(middle) >= 0, 1: the other; -1: an empty slot); `tables` [2, 2, 64]:
+    whether a group's joints are within their limits on a slot's branch, for each sign pattern of its six limit
+    sinusoids (`group_tables`); `bend`: the hand-bend test's cosine bound (`NO_BEND_TEST` where it does not
     apply); `eps` of the targets' dtype (the tolerances scale with it)."""
 
     lengths: np.ndarray
     signs: np.ndarray
     limits: np.ndarray
     rows: np.ndarray
-    wide: np.ndarray
-    middle_sine: np.ndarray
     branches: np.ndarray
-    intervals: np.ndarray
-    interval_count: np.ndarray
+    tables: np.ndarray
     bend: float
     eps: float
 
@@ -156,6 +152,35 @@ def _group_ok(values: np.ndarray, first: int, group: int, flip: int, wide, middl
     return False
 
 
+@kernel()
+def group_tables(rows, branches, wide, middle_sine, intervals, count):  # fmt: skip
+    """`Parameters.tables` [2, 2, 64]: `_group_ok` of each group and branch slot for each sign pattern of the
+    group's six limit sinusoids (bit i: sinusoid i positive), which is all it depends on: the middle angle's
+    sine y is within its intervals according to the signs of y - sin(low) and y - sin(high), their only ends
+    within [-1, 1]. False for an empty slot and for a pattern no y has. `wide`, `middle_sine`, `intervals` and
+    `count` are `_group_ok`'s (`kinematics.srs_ik.kernel_parameters`)."""
+    tables = np.zeros((2, 2, 64), dtype=np.bool_)
+    values = np.empty(12)
+    for group in range(2):
+        first = 6 * group
+        low, high = rows[first + 2, 4], rows[first + 3, 4]  # sin(low), sin(high) of the middle angle
+        below, above = min(low, high), max(low, high)
+        for state in range(64):
+            for i in (0, 1, 4, 5):
+                values[first + i] = 1.0 if state >> i & 1 else -1.0
+            for y in ((-1.0 + below) / 2.0, (below + above) / 2.0, (above + 1.0) / 2.0):
+                if (y - low > 0.0) == bool(state >> 2 & 1) and (y - high > 0.0) == bool(state >> 3 & 1):
+                    values[first + 2], values[first + 3] = y - low, y - high
+                    for slot in range(2):
+                        flip = branches[group, slot]
+                        if flip >= 0:
+                            tables[group, slot, state] = _group_ok(
+                                values, first, group, flip, wide, middle_sine, intervals, count
+                            )
+                    break
+    return tables
+
+
 @kernel(inline=True)
 def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
     """Joint values of one group from its Euler angles, shifted by multiples of 2pi into [low, low + 2pi) and
@@ -174,7 +199,10 @@ def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
 @kernel(inline=True)
 def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt: skip
     """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and its
-    roots in [0, 2pi) into cuts[first] and cuts[second] (both 0 where it has none)."""
+    roots into cuts[first] and cuts[second] as (angle in [0, 2pi), k), or (0, -1) both where it has none. For
+    a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase, with
+    sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
+    transcendental, and their angles from one atan2 each."""
     group = 0 if k < 6 else 1
     y, x = int(rows[k, 0]), int(rows[k, 1])
     for c in range(3):
@@ -183,42 +211,73 @@ def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt:
         )
     sinusoids[k, 2] -= rows[k, 4]
     a, b, c = sinusoids[k, 0], sinusoids[k, 1], sinusoids[k, 2]
-    amplitude = math.hypot(a, b)
+    amplitude = math.sqrt(a * a + b * b)
     ratio = -c / max(amplitude, TINY)
     if amplitude > 1e-12 and abs(ratio) <= 1.0:
-        base, phase = math.asin(ratio), math.atan2(b, a)
-        cuts[first], cuts[second] = remainder(base - phase), remainder(math.pi - base - phase)
+        a, b = a / amplitude, b / amplitude
+        root = math.sqrt(1.0 - ratio * ratio)  # cos(base)
+        cuts[first, 0] = remainder(math.atan2(ratio * a - root * b, root * a + ratio * b))
+        cuts[second, 0] = remainder(math.atan2(ratio * a + root * b, ratio * b - root * a))
+        cuts[first, 1], cuts[second, 1] = k, k
     else:
-        cuts[first], cuts[second] = 0.0, 0.0
+        cuts[first, 0], cuts[second, 0] = 0.0, 0.0
+        cuts[first, 1], cuts[second, 1] = -1.0, -1.0
 
 
 @kernel(inline=True)
-def _sort(values, n):  # fmt: skip
-    """Insertion sort of values[:n] in place (n <= 25)."""
+def _sort(cuts, n):  # fmt: skip
+    """Stable insertion sort of the rows of cuts[:n] by their angle, in place (n <= 25)."""
     for i in range(1, n):
-        value, j = values[i], i - 1
-        while j >= 0 and values[j] > value:
-            values[j + 1] = values[j]
+        angle, owner, j = cuts[i, 0], cuts[i, 1], i - 1
+        while j >= 0 and cuts[j, 0] > angle:
+            cuts[j + 1, 0], cuts[j + 1, 1] = cuts[j, 0], cuts[j, 1]
             j -= 1
-        values[j + 1] = value
+        cuts[j + 1, 0], cuts[j + 1, 1] = angle, owner
 
 
-@kernel()
-def _feasible_somewhere(cuts, n, sinusoids, group, branches, wide, middle_sine, intervals, count, values):  # fmt: skip
-    """Whether a group's joints are within their limits on some branch at some swivel angle, from its own
-    sorted cuts[:n] (0 first): tested at the midpoint of each arc between them (`values` [12] is scratch)."""
+@kernel(inline=True)
+def _length(cuts, m, n):  # fmt: skip
+    """The length of arc m between the sorted cuts[:n] (cuts[0] at 0; the last arc ends at 2pi)."""
+    return (cuts[m + 1, 0] if m + 1 < n else TWO_PI) - cuts[m, 0]
+
+
+@kernel(inline=True)
+def _signs_on_longest(cuts, n, sinusoids, first, last):  # fmt: skip
+    """Where a walk over the arcs of the sorted cuts[:n] starts: the longest arc (its midpoint is at least
+    pi / n from every root), and the signs of sinusoids[first:last] there, as bits (bit k: sinusoid k > 0)."""
+    start, longest = 0, -1.0
     for m in range(n):
-        end = cuts[m + 1] if m + 1 < n else TWO_PI
-        if end <= cuts[m]:
-            continue
-        middle = (cuts[m] + end) / 2.0
-        sin_middle, cos_middle = math.sin(middle), math.cos(middle)
-        for k in range(6 * group, 6 * group + 6):
-            values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
-        for slot in range(2):
-            flip = branches[group, slot]
-            if flip >= 0 and _group_ok(values, 6 * group, group, flip, wide, middle_sine, intervals, count):
-                return True
+        length = _length(cuts, m, n)
+        if length > longest:
+            start, longest = m, length
+    middle = cuts[start, 0] + longest / 2.0
+    sin_middle, cos_middle = math.sin(middle), math.cos(middle)
+    state = 0
+    for k in range(first, last):
+        if sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2] > 0.0:
+            state |= 1 << k
+    return start, state
+
+
+@kernel(inline=True)
+def _crossed(cuts, m, state):  # fmt: skip
+    """The sign bits on arc m from those on the arc before it: cut m's sinusoid changes sign there (cuts[0],
+    at 0 = 2pi, and the roots a sinusoid lacks belong to none)."""
+    owner = int(cuts[m, 1])
+    return state ^ (1 << owner) if owner >= 0 else state
+
+
+@kernel(inline=True)
+def _wrist_feasible_somewhere(cuts, n, sinusoids, tables):  # fmt: skip
+    """Whether the wrist's joints are within their limits on some branch at some swivel angle, from its own
+    sorted cuts[:n]: its sinusoids' signs on the longest arc, then on each next arc around the circle."""
+    start, state = _signs_on_longest(cuts, n, sinusoids, 6, 12)
+    for step in range(n):
+        m = (start + step) % n
+        if step:
+            state = _crossed(cuts, m, state)
+        if _length(cuts, m, n) > 0.0 and (tables[1, 0, state >> 6] or tables[1, 1, state >> 6]):
+            return True
     return False
 
 
@@ -242,9 +301,8 @@ def workspace():
         np.empty((3, 3)),  # the shoulder rotation at psi = 0
         np.empty((2, 3, 3, 3)),  # each group's rotation as (sin psi, cos psi, 1) coefficients
         np.empty((12, 3)),  # the limit sinusoids
-        np.empty(ARCS),  # the cuts
+        np.empty((ARCS, 2)),  # the cuts: angle, owner
         np.empty(ARCS),  # the arcs' lengths
-        np.empty(12),  # the sinusoids' values at an arc's midpoint
         np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
         np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
         np.empty(ARCS),  # each arc's share of the samples
@@ -255,15 +313,13 @@ def workspace():
 
 
 @kernel(inline=True)
-def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
-                 interval_count, bend, eps, work, q, valid, swivel, step):  # fmt: skip
+def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, q, valid, swivel,
+                 step):  # fmt: skip
     """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
     `within_reach` (`solve_range`, into which it is inlined, tests that first: most targets fail it): whether
     it has a feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs
     x `samples`; left as they are where it has none). `work` is a `workspace()`."""
-    ref, coefficients, sinusoids, cuts, lengths_of_arcs, values, ok, feasible, share, cumulative, rotation, joints = (
-        work
-    )
+    ref, coefficients, sinusoids, cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation, joints = work
     upper, fore = lengths[0], lengths[1]
     tolerance = 10.0 * math.pi * eps
     elbow_low, elbow_high = limits[3, 0], limits[3, 1]
@@ -320,43 +376,28 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine,
             coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
 
     # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
-    # are 0, giving empty arcs), sort the cuts, and test each arc at its midpoint, per group and branch.
-    # The wrist's own cuts first: most targets that reach this far have no swivel angle at which the wrist
-    # is within its limits (feasibility is constant between consecutive cuts of a group), and stop here.
-    cuts[0] = 0.0
+    # are 0, giving empty arcs) and sort the cuts: between consecutive cuts each sinusoid keeps its sign, and
+    # with it whether a group is within its limits on a branch (`Parameters.tables`). The wrist's own cuts
+    # first: most targets that reach this far have no swivel angle at which the wrist is within its limits.
+    cuts[0, 0], cuts[0, 1] = 0.0, -1.0
     for k in range(6, 12):
         _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
     _sort(cuts, 13)
-    if not _feasible_somewhere(cuts, 13, sinusoids, 1, branches, wide, middle_sine, intervals, interval_count, values):
+    if not _wrist_feasible_somewhere(cuts, 13, sinusoids, tables):
         return False
     for k in range(6):
         _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
     _sort(cuts, ARCS)
-    for m in range(ARCS):
-        end = cuts[m + 1] if m + 1 < ARCS else TWO_PI
-        lengths_of_arcs[m] = end - cuts[m]
-        ok[:, :, m] = False
-        if lengths_of_arcs[m] <= 0.0:  # a repeated cut (missing roots are all 0)
-            continue
-        middle = (cuts[m] + end) / 2.0
-        sin_middle, cos_middle = math.sin(middle), math.cos(middle)
-        for group in range(2):  # the wrist only where a shoulder branch is within its limits
-            if group == 1 and not (ok[0, 0, m] or ok[0, 1, m]):
-                break
-            for k in range(6 * group, 6 * group + 6):
-                values[k] = sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2]
-            for slot in range(2):
-                if branches[group, slot] >= 0:
-                    ok[group, slot, m] = _group_ok(
-                        values,
-                        6 * group,
-                        group,
-                        branches[group, slot],
-                        wide,
-                        middle_sine,
-                        intervals,
-                        interval_count,
-                    )
+    longest, state = _signs_on_longest(cuts, ARCS, sinusoids, 0, 12)
+    for offset in range(ARCS):
+        m = (longest + offset) % ARCS
+        if offset:
+            state = _crossed(cuts, m, state)
+        lengths_of_arcs[m] = _length(cuts, m, ARCS)
+        live = lengths_of_arcs[m] > 0.0  # not between repeated cuts (missing roots are all 0)
+        for slot in range(2):
+            ok[0, slot, m] = live and tables[0, slot, state & 63]
+            ok[1, slot, m] = live and tables[1, slot, state >> 6]
     any_feasible = False
     for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
         if branches[0, i] < 0 or branches[1, j] < 0:
@@ -398,7 +439,7 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine,
             while segment < ARCS - 1 and cumulative[segment] <= target:
                 segment += 1
             fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
-            psi = cuts[segment] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
+            psi = cuts[segment, 0] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
             swivel[n] = psi
             step[n] = spacing
             if not live:  # no feasible arc on this branch pair: no solution, zero configurations
@@ -422,8 +463,8 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine,
 
 
 @kernel()
-def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, wide, middle_sine, branches,
-                intervals, interval_count, bend, eps, dense, found, q, valid, swivel, step):  # fmt: skip
+def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, branches, tables, bend, eps, dense,
+                found, q, valid, swivel, step):  # fmt: skip
     """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the
     shoulder frame. Writes, in order, the indices of the targets with a feasible swivel arc into `found` and
     returns how many; every other target has no solution. Their solutions go into q [., N, 7], valid, swivel
@@ -441,8 +482,8 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
         if not within_reach(R, p, lengths, limits, bend, eps):
             continue
         row = b if dense else count
-        if solve_target(R, p, samples, lengths, signs, limits, rows, wide, middle_sine, branches, intervals,
-                        interval_count, bend, eps, work, q[row], valid[row], swivel[row], step[row]):  # fmt: skip
+        if solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, q[row],
+                        valid[row], swivel[row], step[row]):  # fmt: skip
             found[count] = b
             count += 1
     return count

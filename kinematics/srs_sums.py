@@ -52,9 +52,9 @@ def _product(A, B, out):
 
 
 @kernel()
-def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, lengths, signs, limits, rows, wide,
-               middle_sine, branches, intervals, interval_count, bend, eps, rest, weights, scale, lam, R_block,
-               p_block, found, q, valid, swivel, step, solutions, Z, E, S, least):  # fmt: skip
+def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, lengths, signs, limits, rows,
+               branches, tables, bend, eps, rest, weights, scale, lam, R_block, p_block, found, q, valid, swivel, step,
+               solutions, Z, E, S, least):  # fmt: skip
     """Sums of targets `start:stop` (b = p * K + k) into solutions, Z, E, S and least [P * K], solved a block of
     `BLOCK` at a time (`solve_range`: one call per block, not per target). R_block [BLOCK, 3, 3], p_block
     [BLOCK, 3], q [BLOCK, N, 7], valid, swivel and step [BLOCK, N] are a block's scratch, of the IK's dtype, and
@@ -76,9 +76,8 @@ def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, 
                 for j in range(3):
                     R_block[t, i, j] = base_T_hand[i, j]
             solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
-        count = solve_range(R_block, p_block, 0, size, samples, lengths, signs, limits, rows, wide, middle_sine,
-                            branches, intervals, interval_count, bend, eps, False, found, q, valid, swivel,
-                            step)  # fmt: skip
+        count = solve_range(R_block, p_block, 0, size, samples, lengths, signs, limits, rows, branches, tables, bend,
+                            eps, False, found, q, valid, swivel, step)  # fmt: skip
         for row in range(count):
             b = first + found[row]
             low, kept, total = math.inf, 0, 0.0

@@ -3,6 +3,7 @@
 import math
 import multiprocessing
 
+import numpy as np
 import pytest
 import torch
 
@@ -184,6 +185,28 @@ def test_a_branch_without_a_feasible_arc_has_no_solution_and_zero_configurations
     assert dead.any() and (~dead).any()
     assert not valid[dead].any() and valid[~dead].any()
     assert (solution.q.view(300, -1, S, 7)[dead] == 0).all()
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_the_group_tables_hold_the_limit_test_of_every_sign_pattern(side):
+    """The kernel looks a group's limit test up by the signs of its six limit sinusoids: the same answer as the
+    test on the values themselves, at random values (the middle angle's sine anywhere in [-1, 1])."""
+    rows, branches, *limit_test = srs_ik.group_limits(HumanArm(side=side).geometry)
+    tables = srs_kernel.group_tables(rows, branches, *limit_test)
+    generator = np.random.default_rng(5)
+    seen = np.zeros_like(tables)
+    for values in generator.standard_normal((3000, 12)):
+        for group in range(2):
+            first = 6 * group
+            sine = generator.uniform(-1.0, 1.0)
+            values[first + 2], values[first + 3] = sine - rows[first + 2, 4], sine - rows[first + 3, 4]
+            state = sum(1 << i for i in range(6) if values[first + i] > 0.0)
+            for slot in range(2):
+                flip = branches[group, slot]
+                inside = flip >= 0 and srs_kernel._group_ok(values, first, group, flip, *limit_test)
+                assert tables[group, slot, state] == inside
+                seen[group, slot, state] |= inside
+    assert seen.sum() >= 8  # feasible patterns of both groups were met
 
 
 def reach_test(arm: HumanArm, rotations: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
