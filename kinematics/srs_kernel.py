@@ -432,10 +432,10 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, 
             cumulative[m] = running
         spacing = cumulative[ARCS - 1] / samples
         live = total > 0.0
+        segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc: the targets grow
         for s in range(samples):
             n = combo * samples + s
             target = (s + 0.5) * spacing
-            segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc
             while segment < ARCS - 1 and cumulative[segment] <= target:
                 segment += 1
             fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
