@@ -9,8 +9,9 @@ elbow about the shoulder-wrist line, the shoulder and wrist rotations are affine
 vanishes, so the roots of those sinusoids cut the swivel circle into arcs on which feasibility is constant; the
 solver evaluates the sinusoids at one point, follows their signs from arc to arc (each root changes one) and looks
 each arc's feasibility up by that sign pattern, then spreads the requested samples over the feasible arcs, giving
-every feasible interval at least one sample while there are fewer intervals than samples. The per-target work is the compiled
-kernel of `kinematics.srs_kernel`; this module holds the geometry, the kernel's parameters and the batching.
+every feasible interval at least one sample while there are fewer intervals than samples. The per-target work is
+the compiled kernel of `kinematics.srs_kernel`; this module holds the geometry, the kernel's parameters and the
+batching.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import torch
 
 from kinematics.se3 import PoseError, rot_x, rot_y, rot_z
 from kinematics.solution import IKSolution
-from kinematics.srs_kernel import NO_BEND_TEST, Parameters, group_tables, solve_range
+from kinematics.srs_kernel import ARGUMENTS, NO_BEND_TEST, Parameters, group_tables, joints_range, solve_range
 
 TWO_PI = 2.0 * math.pi
 PART = 2048  # targets per kernel call: the unit of work that the threads share
@@ -253,6 +254,32 @@ def run_parts(B: int, run: Callable[[int, int], T]) -> list[T]:
     return [run(start, stop) for start, stop in zip(starts, stops, strict=True)]
 
 
+def solve_part(
+    rotations: np.ndarray,
+    centres: np.ndarray,
+    start: int,
+    stop: int,
+    samples: int,
+    parameters: Parameters,
+    dense: bool,
+    out: tuple[np.ndarray, ...],
+) -> int:
+    """Solve targets `start:stop` of wrist frames (rotations [B, 3, 3], centres [B, 3]) into out = (found, q,
+    valid, swivel, step) as `kinematics.srs_kernel.solve_range` and `joints_range` write them, and return how
+    many have a feasible arc: the kernel's first pass, the atan2 of every solution's Euler angles in one NumPy
+    call (vectorised, several times faster than the kernel's own scalar atan2), and its second pass."""
+    found, q, valid, swivel, step = out
+    N = valid.shape[1]
+    y, x = np.empty((stop - start, N, ARGUMENTS)), np.empty((stop - start, N, ARGUMENTS))
+    code, elbow = np.empty((stop - start, N), dtype=np.int8), np.empty(stop - start)
+    count = solve_range(rotations, centres, start, stop, samples, *parameters, dense, found, swivel, step, y, x, code,
+                        elbow)  # fmt: skip
+    angles = np.arctan2(y[:count], x[:count], out=y[:count])
+    joints_range(angles, code, elbow, found, count, dense, samples, parameters.signs, parameters.limits,
+                 parameters.branches, parameters.eps, q, valid)  # fmt: skip
+    return count
+
+
 def solve(
     base_R_wrist: torch.Tensor, base_p_wrist: torch.Tensor, geometry: SRSGeometry, swivel_samples: int
 ) -> tuple[torch.Tensor, IKSolution]:
@@ -270,9 +297,8 @@ def solve(
         q = np.empty((stop - start, N, 7), dtype=dtype)
         valid = np.empty((stop - start, N), dtype=np.bool_)
         swivel, step = np.empty((stop - start, N), dtype=dtype), np.empty((stop - start, N), dtype=dtype)
-        count = solve_range(
-            rotations, centres, start, stop, swivel_samples, *parameters, False, found, q, valid, swivel, step
-        )
+        count = solve_part(rotations, centres, start, stop, swivel_samples, parameters, False, (found, q, valid, swivel,
+                           step))  # fmt: skip
         return found[:count], q[:count], valid[:count], swivel[:count], step[:count]
 
     parts = run_parts(B, run)
@@ -293,7 +319,7 @@ def solve_dense(
 
     def run(start: int, stop: int) -> None:
         found = np.empty(stop - start, dtype=np.int64)
-        solve_range(rotations, centres, start, stop, swivel_samples, *parameters, True, found, q, valid, swivel, step)
+        solve_part(rotations, centres, start, stop, swivel_samples, parameters, True, (found, q, valid, swivel, step))
 
     run_parts(B, run)
     return IKSolution(*(torch.from_numpy(array) for array in (q, valid, swivel, step)))

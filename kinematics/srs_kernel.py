@@ -21,6 +21,10 @@ TWO_PI = 2.0 * math.pi
 ARCS = 25  # 0 and the two roots of each of the 12 limit sinusoids
 TINY = np.finfo(np.float64).tiny
 NO_BEND_TEST = -3.0  # `Parameters.bend` where the hand-bend test does not apply
+ARGUMENTS = 7  # atan2 evaluations per solution: four for the shoulder's Euler angles, three for the wrist's
+LOCK_TOTAL, LOCK_DIFFERENCE = 1, 2  # `shoulder_arguments`: which Euler sum to keep at the gimbal lock
+LIVE, FEASIBLE = 1, 2  # `solve_target`'s flags of a solution (its branch pair has a feasible arc; its own arc is
+# feasible), beside 4 x its shoulder's lock in one code
 
 
 class Parameters(NamedTuple):
@@ -49,34 +53,42 @@ def remainder(x: float) -> float:
     return m if m < TWO_PI else 0.0
 
 
-@kernel()
-def shoulder_euler(r: np.ndarray) -> tuple[float, float, float]:
-    """Euler Y-X-Z angles of a rotation [3, 3] with cos(beta) >= 0; alpha -/+ gamma from sums and differences
-    of entries that stay well conditioned near the gimbal lock, where gamma is set to 0."""
-    difference = math.atan2(r[0, 1] - r[2, 0], r[0, 0] + r[2, 1])  # (1 + sin beta) (cos, sin)(alpha - gamma)
-    total = math.atan2(-(r[0, 1] + r[2, 0]), r[0, 0] - r[2, 1])  # (1 - sin beta) (cos, sin)(alpha + gamma)
+@kernel(inline=True)
+def shoulder_arguments(r, y, x):
+    """The atan2 arguments (y, x)[0:4] of the Euler Y-X-Z angles of a rotation [3, 3] (`shoulder_angles`), and
+    which of its sums and differences to keep at the gimbal lock (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere)."""
+    y[0], x[0] = r[0, 1] - r[2, 0], r[0, 0] + r[2, 1]  # (1 + sin beta) (cos, sin)(alpha - gamma)
+    y[1], x[1] = -(r[0, 1] + r[2, 0]), r[0, 0] - r[2, 1]  # (1 - sin beta) (cos, sin)(alpha + gamma)
+    y[2], x[2] = r[1, 0], r[1, 1]  # cos(beta) (sin, cos)(gamma)
+    y[3], x[3] = -r[1, 2], math.sqrt(r[1, 0] * r[1, 0] + r[1, 1] * r[1, 1])  # (sin, |cos|)(beta)
     if r[1, 0] * r[1, 0] + r[1, 1] * r[1, 1] < 1e-12:  # cos(beta)^2 == 0: exactly at the lock
-        if r[1, 2] < 0.0:
-            total = difference
-        else:
-            difference = total
+        return LOCK_TOTAL if r[1, 2] < 0.0 else LOCK_DIFFERENCE
+    return 0
+
+
+@kernel(inline=True)
+def shoulder_angles(a, lock):
+    """Euler Y-X-Z angles with cos(beta) >= 0 from the atan2 values a[0:4] of `shoulder_arguments`: alpha -/+
+    gamma from sums and differences of entries that stay well conditioned near the gimbal lock, where gamma is
+    set to 0; alpha and gamma turned by pi where gamma is a half turn from the direction of (r10, r11)."""
+    difference, total = a[0], a[1]
+    if lock == LOCK_TOTAL:
+        total = difference
+    elif lock == LOCK_DIFFERENCE:
+        difference = total
     alpha = (total + difference) / 2.0
     gamma = (total - difference) / 2.0
-    cos_beta = r[1, 0] * math.sin(gamma) + r[1, 1] * math.cos(gamma)
-    beta = math.atan2(-r[1, 2], abs(cos_beta))
-    if cos_beta < 0.0:
-        return alpha + math.pi, beta, gamma + math.pi
-    return alpha, beta, gamma
+    if remainder(gamma - a[2] + math.pi / 2.0) > math.pi:  # cos(beta) < 0 on this triple
+        return alpha + math.pi, a[3], gamma + math.pi
+    return alpha, a[3], gamma
 
 
-@kernel()
-def wrist_euler(r: np.ndarray) -> tuple[float, float, float]:
-    """Euler Z-X-Y angles of a rotation [3, 3] with cos(b) >= 0."""
-    return (
-        math.atan2(-r[0, 1], r[1, 1]),
-        math.atan2(r[2, 1], math.hypot(r[0, 1], r[1, 1])),
-        math.atan2(-r[2, 0], r[2, 2]),
-    )
+@kernel(inline=True)
+def wrist_arguments(r, y, x):
+    """The atan2 arguments (y, x)[4:7] of the Euler Z-X-Y angles of a rotation [3, 3] with cos(b) >= 0."""
+    y[4], x[4] = -r[0, 1], r[1, 1]
+    y[5], x[5] = r[2, 1], math.sqrt(r[0, 1] * r[0, 1] + r[1, 1] * r[1, 1])
+    y[6], x[6] = -r[2, 0], r[2, 2]
 
 
 @kernel()
@@ -308,21 +320,20 @@ def workspace():
         np.empty(ARCS),  # each arc's share of the samples
         np.empty(ARCS),  # their running sum
         np.empty((3, 3)),  # a group's rotation
-        np.empty(7),  # one configuration
     )
 
 
 @kernel(inline=True)
-def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, q, valid, swivel,
-                 step):  # fmt: skip
+def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, swivel, step, y, x,
+                 code):  # fmt: skip
     """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
     `within_reach` (`solve_range`, into which it is inlined, tests that first: most targets fail it): whether
-    it has a feasible swivel arc, and then its solutions in q [N, 7], valid, swivel and step [N] (N = branch pairs
-    x `samples`; left as they are where it has none). `work` is a `workspace()`."""
-    ref, coefficients, sinusoids, cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation, joints = work
+    it has a feasible swivel arc, and its elbow angle. Where it has one, its N solutions (branch pairs x
+    `samples`) go into swivel and step [N], the atan2 arguments of their Euler angles into y and x [N, 7] and
+    their codes into code [N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock; `joints_range` finishes them).
+    `work` is a `workspace()`."""
+    ref, coefficients, sinusoids, cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation = work
     upper, fore = lengths[0], lengths[1]
-    tolerance = 10.0 * math.pi * eps
-    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
     distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
     elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
 
@@ -384,7 +395,7 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, 
         _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
     _sort(cuts, 13)
     if not _wrist_feasible_somewhere(cuts, 13, sinusoids, tables):
-        return False
+        return False, elbow
     for k in range(6):
         _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
     _sort(cuts, ARCS)
@@ -405,7 +416,7 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, 
         for m in range(ARCS):
             any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
     if not any_feasible:
-        return False
+        return False, elbow
 
     # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
     # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
@@ -443,33 +454,29 @@ def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, 
             swivel[n] = psi
             step[n] = spacing
             if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                q[n, :] = 0.0
-                valid[n] = False
+                code[n] = 0
+                for k in range(ARGUMENTS):
+                    y[n, k], x[n, k] = 0.0, 0.0
                 continue
             sin_psi, cos_psi = math.sin(psi), math.cos(psi)
             _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
-            e0, e1, e2 = shoulder_euler(rotation)
-            e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
-            inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
+            lock = shoulder_arguments(rotation, y[n], x[n])
             _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
-            e0, e1, e2 = wrist_euler(rotation)
-            e0, e1, e2 = other_branch(e0, e1, e2, branches[1, j] == 1)
-            inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
-            joints[3] = min(max(elbow, elbow_low), elbow_high)
-            for k in range(7):
-                q[n, k] = joints[k]
-            valid[n] = inside and feasible[segment]
-    return True
+            wrist_arguments(rotation, y[n], x[n])
+            code[n] = LIVE + (FEASIBLE if feasible[segment] else 0) + 4 * lock
+    return True, elbow
 
 
 @kernel()
 def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, branches, tables, bend, eps, dense,
-                found, q, valid, swivel, step):  # fmt: skip
-    """Solve targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3]) in the
-    shoulder frame. Writes, in order, the indices of the targets with a feasible swivel arc into `found` and
-    returns how many; every other target has no solution. Their solutions go into q [., N, 7], valid, swivel
-    and step [., N] (N = branch pairs x `samples`): row b of [B, ...] arrays where `dense` (the other rows are
-    left as they are), else in order from row 0."""
+                found, swivel, step, y, x, code, elbow):  # fmt: skip
+    """The first pass over targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all
+    [B, 3]) in the shoulder frame: writes, in order, the indices of the targets with a feasible swivel arc into
+    `found` and returns how many; every other target has no solution. Their solutions' swivel angles and
+    spacing go into swivel and step [., N] (N = branch pairs x `samples`): row b of [B, N] arrays where `dense`
+    (the other rows are left as they are), else in order from row 0; their atan2 arguments into y and x
+    [., N, 7], codes into code [., N] and elbow angles into elbow [.], in order (`joints_range` finishes them
+    once the atan2 are taken, `kinematics.srs_ik.solve_part`)."""
     work = workspace()
     R = np.empty((3, 3))
     p = np.empty(3)
@@ -482,8 +489,42 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
         if not within_reach(R, p, lengths, limits, bend, eps):
             continue
         row = b if dense else count
-        if solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, q[row],
-                        valid[row], swivel[row], step[row]):  # fmt: skip
+        solved, elbow[count] = solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps,
+                                            work, swivel[row], step[row], y[count], x[count], code[count])  # fmt: skip
+        if solved:
             found[count] = b
             count += 1
     return count
+
+
+@kernel()
+def joints_range(angles, code, elbow, found, count, dense, samples, signs, limits, branches, eps, q, valid):
+    """The second pass of `solve_range`: the joint values of its first `count` targets' solutions from the
+    atan2 values of their arguments (angles [., N, 7]), their codes and elbow angles, into q [., N, 7] and
+    valid [., N]: row found[row] where `dense`, else row. A solution is valid where its arc is feasible and its
+    joints lie within their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero."""
+    tolerance = 10.0 * math.pi * eps
+    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
+    joints = np.empty(7)
+    for row in range(count):
+        out = found[row] if dense else row
+        pair = -1
+        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            if branches[0, i] < 0 or branches[1, j] < 0:
+                continue
+            pair += 1
+            for n in range(pair * samples, (pair + 1) * samples):
+                flags, a = code[row, n] & 3, angles[row, n]
+                if not flags & LIVE:
+                    q[out, n, :] = 0.0
+                    valid[out, n] = False
+                    continue
+                e0, e1, e2 = shoulder_angles(a, code[row, n] >> 2)
+                e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
+                inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
+                e0, e1, e2 = other_branch(a[4], a[5], a[6], branches[1, j] == 1)
+                inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
+                joints[3] = min(max(elbow[row], elbow_low), elbow_high)
+                for k in range(7):
+                    q[out, n, k] = joints[k]
+                valid[out, n] = inside and flags & FEASIBLE != 0

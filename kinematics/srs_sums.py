@@ -1,5 +1,5 @@
 """The closed form of `kinematics.srs_kernel` reduced, per target, to the sums a Boltzmann choice over a weighted
-joint distance needs, so that no configuration is kept.
+joint distance needs, so that only a part's configurations are kept at a time (`kinematics.srs_ik.PART`).
 
 A target is (object pose p, grasp k): the hand frame `base_T_object[p] @ object_T_palm[k] @ palm_T_hand`, made
 in float64 as `kinematics.se3.compose` makes it and rounded once to the IK's dtype (as `HumanArm.inverse` rounds
@@ -21,14 +21,10 @@ import numpy as np
 import torch
 
 from kinematics.compiled import kernel
-from kinematics.srs_ik import parameters, run_parts, solutions_per_target
-from kinematics.srs_kernel import solve_range
+from kinematics.srs_ik import parameters, run_parts, solutions_per_target, solve_part
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
-
-
-BLOCK = 64  # targets per call of the closed form: a call passes some 30 arrays (their reference counts)
 
 
 class TargetSums(NamedTuple):
@@ -52,54 +48,52 @@ def _product(A, B, out):
 
 
 @kernel()
-def sums_range(base_T_object, object_T_palm, palm_T_hand, start, stop, samples, lengths, signs, limits, rows,
-               branches, tables, bend, eps, rest, weights, scale, lam, R_block, p_block, found, q, valid, swivel, step,
-               solutions, Z, E, S, least):  # fmt: skip
-    """Sums of targets `start:stop` (b = p * K + k) into solutions, Z, E, S and least [P * K], solved a block of
-    `BLOCK` at a time (`solve_range`: one call per block, not per target). R_block [BLOCK, 3, 3], p_block
-    [BLOCK, 3], q [BLOCK, N, 7], valid, swivel and step [BLOCK, N] are a block's scratch, of the IK's dtype, and
-    found [BLOCK] its solved targets."""
+def hand_frames(base_T_object, object_T_palm, palm_T_hand, start, stop, R, p):  # fmt: skip
+    """The hand frames of targets `start:stop` (b = p * K + k), `base_T_object[b // K] @ object_T_palm[b % K] @
+    palm_T_hand` in float64, rounded into R [stop - start, 3, 3] and p [stop - start, 3] (the IK's dtype)."""
     K = object_T_palm.shape[0]
-    N = valid.shape[1]
     base_T_palm = np.empty((4, 4))
     base_T_palm[3, 0], base_T_palm[3, 1], base_T_palm[3, 2], base_T_palm[3, 3] = 0.0, 0.0, 0.0, 1.0
     base_T_hand = np.empty((3, 4))
+    for b in range(start, stop):
+        _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
+        _product(base_T_palm, palm_T_hand, base_T_hand)
+        for i in range(3):
+            p[b - start, i] = base_T_hand[i, 3]
+            for j in range(3):
+                R[b - start, i, j] = base_T_hand[i, j]
+
+
+@kernel()
+def solution_sums(q, valid, found, count, start, stop, rest, weights, scale, lam, solutions, Z, E, S, least):
+    """Sums of targets `start:stop` into solutions, Z, E, S and least [P * K]: those of the solutions q [., N,
+    7] and valid [., N] of the targets start + found[:count] (in order), and none for the others."""
+    N = valid.shape[1]
     cost = np.empty(N)
-    for first in range(start, stop, BLOCK):
-        size = min(BLOCK, stop - first)
-        for t in range(size):
-            b = first + t
-            _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
-            _product(base_T_palm, palm_T_hand, base_T_hand)
-            for i in range(3):
-                p_block[t, i] = base_T_hand[i, 3]
-                for j in range(3):
-                    R_block[t, i, j] = base_T_hand[i, j]
-            solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
-        count = solve_range(R_block, p_block, 0, size, samples, lengths, signs, limits, rows, branches, tables, bend,
-                            eps, False, found, q, valid, swivel, step)  # fmt: skip
-        for row in range(count):
-            b = first + found[row]
-            low, kept, total = math.inf, 0, 0.0
-            for n in range(N):
-                if valid[row, n]:
-                    squares = 0.0
-                    for j in range(7):
-                        difference = float(q[row, n, j]) - rest[j]
-                        squares += difference * difference * weights[j]
-                    cost[n] = scale * math.sqrt(squares)
-                    low = min(low, cost[n])
-                    kept += 1
-                    total += cost[n]
-            if not kept:
-                continue
-            weight_sum, weighted = 0.0, 0.0
-            for n in range(N):
-                if valid[row, n]:
-                    weight = math.exp(-lam * (cost[n] - low))
-                    weight_sum += weight
-                    weighted += weight * cost[n]
-            solutions[b], Z[b], E[b], S[b], least[b] = float(kept), weight_sum, weighted, total, low
+    for b in range(start, stop):
+        solutions[b], Z[b], E[b], S[b], least[b] = 0.0, 0.0, 0.0, 0.0, math.inf
+    for row in range(count):
+        b = start + found[row]
+        low, kept, total = math.inf, 0, 0.0
+        for n in range(N):
+            if valid[row, n]:
+                squares = 0.0
+                for j in range(7):
+                    difference = float(q[row, n, j]) - rest[j]
+                    squares += difference * difference * weights[j]
+                cost[n] = scale * math.sqrt(squares)
+                low = min(low, cost[n])
+                kept += 1
+                total += cost[n]
+        if not kept:
+            continue
+        weight_sum, weighted = 0.0, 0.0
+        for n in range(N):
+            if valid[row, n]:
+                weight = math.exp(-lam * (cost[n] - low))
+                weight_sum += weight
+                weighted += weight * cost[n]
+        solutions[b], Z[b], E[b], S[b], least[b] = float(kept), weight_sum, weighted, total, low
 
 
 def target_sums(
@@ -115,8 +109,8 @@ def target_sums(
     cancelled: Callable[[], bool] | None = None,
 ) -> bool:
     """The sums of the IK solutions of `targets` (a range of p * K + k: object pose [P, 4, 4] p, in the arm's
-    base frame, with palm grasp [K, 4, 4] k, float64) of `arm` into `out`, keeping no configuration; each
-    target's solutions are those `arm.inverse` gives its palm pose `compose(base_T_object[p], object_T_palm[k])`
+    base frame, with palm grasp [K, 4, 4] k, float64) of `arm` into `out`, keeping a part's configurations only;
+    each target's solutions are those `arm.inverse` gives its palm pose `compose(base_T_object[p], object_T_palm[k])`
     in `dtype`. `cost` is (rest [7], weights [7], scale). On torch's intra-op thread count of threads; the results
     do not depend on the split. `cancelled` is asked before each part of `kinematics.srs_ik.PART` targets: once it
     answers True the rest are left, and this returns False. The poses are not checked (as
@@ -133,17 +127,14 @@ def target_sums(
     def run(offset: int, end: int) -> bool:
         if cancelled is not None and cancelled():
             return False
-        scratch = (
-            np.empty((BLOCK, 3, 3), numpy_dtype),
-            np.empty((BLOCK, 3), numpy_dtype),
-            np.empty(BLOCK, np.int64),
-            np.empty((BLOCK, N, 7), numpy_dtype),
-            np.empty((BLOCK, N), np.bool_),
-            np.empty((BLOCK, N), numpy_dtype),
-            np.empty((BLOCK, N), numpy_dtype),
-        )
-        start, stop = targets.start + offset, targets.start + end
-        sums_range(*arrays, start, stop, swivel_samples, *params, rest, weights, cost[2], lam, *scratch, *out)
+        start, stop, size = targets.start + offset, targets.start + end, end - offset
+        R, p = np.empty((size, 3, 3), numpy_dtype), np.empty((size, 3), numpy_dtype)
+        hand_frames(*arrays, start, stop, R, p)
+        # Rows are written only for targets with a feasible arc: np.empty's untouched pages cost no memory.
+        found, q, valid = np.empty(size, np.int64), np.empty((size, N, 7), numpy_dtype), np.empty((size, N), np.bool_)
+        swivel, step = np.empty((size, N), numpy_dtype), np.empty((size, N), numpy_dtype)
+        count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
+        solution_sums(q, valid, found, count, start, stop, rest, weights, cost[2], lam, *out)
         return True
 
     return all(run_parts(len(targets), run))

@@ -112,13 +112,13 @@ def test_a_deadline_that_passes_midway_stops_the_sums_at_the_next_part(monkeypat
     _, problem, grasps, poses = scene(REQUESTS[0])
     monkeypatch.setattr(srs_ik, "PART", 50)
     parts = -(-poses.shape[0] * len(grasps.human) // 50)
-    ran, reads, kernel = [], itertools.count(), srs_sums.sums_range
+    ran, reads, kernel = [], itertools.count(), srs_sums.hand_frames
 
     def counted(*args):
         ran.append(args[3])  # the part's first target
         return kernel(*args)
 
-    monkeypatch.setattr(srs_sums, "sums_range", counted)
+    monkeypatch.setattr(srs_sums, "hand_frames", counted)
     monkeypatch.setattr(problem_module.time, "perf_counter", lambda: 0.0 if next(reads) < 3 else 2.0)
     with pytest.raises(PlanningTimeoutError, match="scoring candidates"):
         sum_person(problem, poses, grasps.human.object_T_grasp, deadline=1.0)

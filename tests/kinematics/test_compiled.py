@@ -47,7 +47,7 @@ import kinematics
 from kinematics import capsule_bounds, pr2_kernel, srs_kernel, srs_sums
 kinematics.compile_kernels()
 dtypes = sorted({str(signature[0].dtype) for signature in srs_kernel.solve_range.signatures})
-sums_dtypes = sorted({str(signature[18].dtype) for signature in srs_sums.sums_range.signatures})
+sums_dtypes = sorted({str(signature[0].dtype) for signature in srs_sums.solution_sums.signatures})
 pr2 = (len(pr2_kernel.branches.signatures), len(pr2_kernel.refine.signatures))
 print(*dtypes, *sums_dtypes, *pr2, len(capsule_bounds.sphere_bounds.signatures))
 """

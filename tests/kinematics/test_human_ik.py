@@ -111,10 +111,21 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
     angles[50:100, 1] = -math.pi / 2
     shoulder = rot_y(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_z(angles[:, 2])
     wrist = rot_z(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_y(angles[:, 2])
+
+    def shoulder_euler(r):
+        y, x = np.zeros(srs_kernel.ARGUMENTS), np.zeros(srs_kernel.ARGUMENTS)
+        lock = srs_kernel.shoulder_arguments(r, y, x)
+        return srs_kernel.shoulder_angles(np.arctan2(y, x), lock)
+
+    def wrist_euler(r):
+        y, x = np.zeros(srs_kernel.ARGUMENTS), np.zeros(srs_kernel.ARGUMENTS)
+        srs_kernel.wrist_arguments(r, y, x)
+        return tuple(np.arctan2(y, x)[4:])
+
     for flip in (False, True):
         for R, extract, compose in (
-            (shoulder, srs_kernel.shoulder_euler, lambda a, b, c: rot_y(a) @ rot_x(b) @ rot_z(c)),
-            (wrist, srs_kernel.wrist_euler, lambda a, b, c: rot_z(a) @ rot_x(b) @ rot_y(c)),
+            (shoulder, shoulder_euler, lambda a, b, c: rot_y(a) @ rot_x(b) @ rot_z(c)),
+            (wrist, wrist_euler, lambda a, b, c: rot_z(a) @ rot_x(b) @ rot_y(c)),
         ):
             found = torch.tensor([srs_kernel.other_branch(*extract(r), flip) for r in R.numpy()], dtype=torch.float64)
             torch.testing.assert_close(compose(*found.unbind(-1)), R, atol=1e-12, rtol=0)
