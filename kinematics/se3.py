@@ -103,8 +103,13 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
     if bad.any():
         i = _first_np(bad)
         raise PoseError(f"{name}: rotation is not orthonormal in pose {i} (|R^T R - I| = {orthonormal_error[i]:.3g})")
-    # det(R) of an orthonormal R is the triple product of its rows.
-    bad = (np.cross(rotation[:, 0], rotation[:, 1]) * rotation[:, 2]).sum(-1) < 0
+    # det(R) by cofactors along the first row (np.cross took 35 us for one pose).
+    r = rotation.reshape(-1, 9)
+    bad = (
+        r[:, 0] * (r[:, 4] * r[:, 8] - r[:, 5] * r[:, 7])
+        - r[:, 1] * (r[:, 3] * r[:, 8] - r[:, 5] * r[:, 6])
+        + r[:, 2] * (r[:, 3] * r[:, 7] - r[:, 4] * r[:, 6])
+    ) < 0
     if bad.any():
         raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first_np(bad)}")
     return T
