@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
 import torch
+
+from kinematics.transform_checks import transform_errors
 
 
 class PoseError(ValueError):
@@ -87,31 +88,17 @@ def check_transforms(T: torch.Tensor, name: str, tolerance: float = 1e-4) -> tor
         raise PoseError(f"{name}: expected shape [..., 4, 4], got {list(T.shape)}")
     if not T.is_floating_point():
         raise PoseError(f"{name}: expected a floating-point tensor, got {T.dtype}")
-    # In NumPy: these few operations on a small batch (the usual case) cost ~1 us each there, ~5 us in torch.
     flat = T.detach().cpu().reshape(-1, 4, 4)
-    a = (flat if flat.dtype in (torch.float32, torch.float64) else flat.double()).numpy()
-    bad = ~np.isfinite(a).all(axis=(-1, -2))
-    if bad.any():
-        raise PoseError(f"{name}: NaN or infinite entries in pose {_first_np(bad)} (flattened batch index)")
-    bottom = np.abs(a[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0], dtype=a.dtype)).max(-1) > tolerance
-    if bottom.any():
-        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {_first_np(bottom)}")
-    rotation = a[:, :3, :3]
-    with np.errstate(over="ignore", invalid="ignore"):  # huge finite entries: reported as not orthonormal below
-        orthonormal_error = np.abs(rotation.transpose(0, 2, 1) @ rotation - np.eye(3, dtype=a.dtype)).max((-1, -2))
-    bad = ~(orthonormal_error <= tolerance)  # NaN (inf - inf) counts as not orthonormal
-    if bad.any():
-        i = _first_np(bad)
-        raise PoseError(f"{name}: rotation is not orthonormal in pose {i} (|R^T R - I| = {orthonormal_error[i]:.3g})")
-    # det(R) by cofactors along the first row (np.cross took 35 us for one pose).
-    r = rotation.reshape(-1, 9)
-    bad = (
-        r[:, 0] * (r[:, 4] * r[:, 8] - r[:, 5] * r[:, 7])
-        - r[:, 1] * (r[:, 3] * r[:, 8] - r[:, 5] * r[:, 6])
-        + r[:, 2] * (r[:, 3] * r[:, 7] - r[:, 4] * r[:, 6])
-    ) < 0
-    if bad.any():
-        raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {_first_np(bad)}")
+    a = (flat if flat.dtype in (torch.float32, torch.float64) else flat.double()).contiguous().numpy()
+    nonfinite, bottom, skewed, excess, reflection = transform_errors(a, tolerance)
+    if nonfinite >= 0:
+        raise PoseError(f"{name}: NaN or infinite entries in pose {nonfinite} (flattened batch index)")
+    if bottom >= 0:
+        raise PoseError(f"{name}: bottom row is not (0, 0, 0, 1) in pose {bottom}")
+    if skewed >= 0:
+        raise PoseError(f"{name}: rotation is not orthonormal in pose {skewed} (|R^T R - I| = {excess:.3g})")
+    if reflection >= 0:
+        raise PoseError(f"{name}: rotation is a reflection (det < 0) in pose {reflection}")
     return T
 
 
@@ -131,7 +118,3 @@ def check_configurations(q: torch.Tensor, dof: int, name: str = "q") -> torch.Te
 
 def _first(mask: torch.Tensor) -> int:
     return int(mask.nonzero()[0, 0])
-
-
-def _first_np(mask: np.ndarray) -> int:
-    return int(np.flatnonzero(mask)[0])
