@@ -7,9 +7,11 @@ The previous implementation is a `git worktree` of `--baseline` (main by default
 after it. Each measurement is a fresh process (this script with `--measure`, the tree to import on PYTHONPATH),
 the two trees alternately, `--rounds` times: the baseline with its own defaults, the baseline with this tree's
 defaults spelled out in the request, and this tree, so that the code's share and the grid's share of the change
-show apart, and the ranked plans of the same request can be compared. The curve varies the number of handover
-orientations (so of candidates) at this tree's defaults, up to about 10^6 candidates. Peak RSS is the process's
-own (it includes torch, ~300 MB); the process CPU time of a plan moves less than its latency on a busy machine.
+show apart, and the ranked plans of the same request can be compared. The curves grow the search at this tree's
+defaults along its two axes: the handover orientations (`--orientations`: handover poses, each with its own
+human IK, up to about 10^6 candidates) and the robot's grasp grid (`--robot-metres`: robot grasps, which share
+the human IK of a pose). Peak RSS is the process's own (it includes torch, ~300 MB); the process CPU time of a
+plan moves less than its latency on a busy machine.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ def measure(body: dict[str, Any], runs: int, warm_up: bool, threads: int | None)
         "threads": torch.get_num_threads(),
         "candidates": response.candidates,
         "human_grasps": response.human_grasps,
+        "robot_grasps": response.candidates // response.handover_poses,
         "human_ik_targets": response.handover_poses * response.human_grasps,
         "runs": runs,
         "p50_s": statistics.median(seconds),
@@ -112,6 +115,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="alternations of the trees")
     parser.add_argument("--baseline", default="main", help="git revision of the previous implementation")
     parser.add_argument("--orientations", type=int, nargs="+", default=[8, 32, 128, 512, 608])
+    parser.add_argument("--robot-metres", type=float, nargs="+", default=[0.02, 0.01, 0.005, 0.0025])
     parser.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     parser.add_argument("--measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -137,13 +141,20 @@ def main() -> None:
     now, old, old_new_grid = (result["cases"][k] for k in ("now", "baseline", "baseline_new_grid"))
     result["speedup"] = {"vs_baseline": old["p50_s"] / now["p50_s"], "code_alone": old_new_grid["p50_s"] / now["p50_s"]}
     result["same_plans_as_baseline_on_the_same_request"] = same_plans(now, old_new_grid)
-    curve_bodies = [new_defaults | {"region": new_defaults["region"] | {"orientations": n}} for n in args.orientations]
-    job = {"runs": max(1, args.runs // 2), "bodies": curve_bodies, "warm_up_each": False, "threads": args.threads}
-    curve = run_in(TREE, here, job)
-    result["curve"] = [
-        {"orientations": n} | {k: v for k, v in row.items() if k != "plans"}
-        for n, row in zip(args.orientations, curve, strict=True)
-    ]
+    region, grid = new_defaults["region"], new_defaults["robot_resolution"]
+    curves = {
+        "curve": ("orientations", args.orientations, [region | {"orientations": n} for n in args.orientations],
+                  "region"),
+        "robot_grid_curve": ("robot_metres", args.robot_metres, [grid | {"metres": m} for m in args.robot_metres],
+                             "robot_resolution"),
+    }  # fmt: skip
+    for name, (key, values, settings, field) in curves.items():
+        bodies = [new_defaults | {field: setting} for setting in settings]
+        job = {"runs": max(1, args.runs // 2), "bodies": bodies, "warm_up_each": False, "threads": args.threads}
+        result[name] = [
+            {key: value} | {k: v for k, v in row.items() if k != "plans"}
+            for value, row in zip(values, run_in(TREE, here, job), strict=True)
+        ]
     print(json.dumps(result, indent=2))
 
 
