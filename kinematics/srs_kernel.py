@@ -3,7 +3,9 @@
 Per target it finds the swivel arcs on which every joint is within its limits, spreads the samples over them and
 computes the joint values, all in float64 scalars (the inputs may be float32). As eager torch, the same steps
 were some 250 operations over [targets, arcs] tensors, each a pass through memory; here they stay in registers.
-`solve_range` is free of the GIL, so threads split a batch (`kinematics.srs_ik.solve`).
+Two passes: `solve_range` writes each solution's atan2 arguments, which NumPy takes vectorised, and
+`joints_range` makes the joints from their values (`kinematics.srs_ik.solve_part`). Both are free of the GIL, so
+threads split a batch (`kinematics.srs_ik.solve`).
 
 The parameters of an arm (`Parameters`) are flat arrays made once per geometry by `kinematics.srs_ik`.
 """
@@ -324,8 +326,7 @@ def workspace():
 
 
 @kernel(inline=True)
-def solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps, work, swivel, step, y, x,
-                 code):  # fmt: skip
+def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swivel, step, y, x, code):
     """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
     `within_reach` (`solve_range`, into which it is inlined, tests that first: most targets fail it): whether
     it has a feasible swivel arc, and its elbow angle. Where it has one, its N solutions (branch pairs x
@@ -489,8 +490,8 @@ def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows
         if not within_reach(R, p, lengths, limits, bend, eps):
             continue
         row = b if dense else count
-        solved, elbow[count] = solve_target(R, p, samples, lengths, signs, limits, rows, branches, tables, bend, eps,
-                                            work, swivel[row], step[row], y[count], x[count], code[count])  # fmt: skip
+        solved, elbow[count] = solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swivel[row],
+                                            step[row], y[count], x[count], code[count])  # fmt: skip
         if solved:
             found[count] = b
             count += 1
