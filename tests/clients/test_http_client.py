@@ -152,7 +152,8 @@ def test_a_server_that_comes_up_during_the_retries_answers():
 
 def test_a_read_timeout_is_raised_not_retried(server):
     transport = CountingTransport()
-    slow = TINY.model_copy(update={"region": TINY.region.model_copy(update={"orientations": 64})})
+    # The default mug request at 128 orientations: about half a second, ten times the client's timeout.
+    slow = PlanRequest.model_validate({"object": "mug", "region": {"orientations": 128}})
     with (
         HandoverClient(server.url, timeout_s=0.05, retry=FAST_RETRY, transport=transport) as client,
         pytest.raises(httpx.ReadTimeout),

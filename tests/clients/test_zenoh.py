@@ -79,7 +79,7 @@ def test_query_round_trip_gives_the_http_answer(planner):
     assert re.fullmatch(r"[0-9a-f]{1,32}", result["planners"][0])
 
 
-SLOW_PLAN = {**TINY_PLAN, "region": {"counts": [3, 3, 3], "orientations": 32}, "top_k": 5}  # about a second
+SLOW_PLAN = {"object": "mug", "region": {"orientations": 128}, "top_k": 5}  # about half a second: 10x the timeout
 HUGE_REGION = {"counts": [50, 50, 50], "orientations": 4096}
 BAD = {
     "malformed JSON": ('{"object": "mug", ', 422, ["body"]),
