@@ -426,7 +426,7 @@ def counter(http: httpx.Client, name: str, **labels: str) -> float:
 
 def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait():
     fine = {"metres": 0.02, "radians": 0.3927}
-    slow = {**TINY_PLAN, "region": {"counts": [3, 3, 3], "orientations": 128}, "human_resolution": fine, "top_k": 5}
+    slow = {**TINY_PLAN, "region": {"counts": [3, 3, 4], "orientations": 128}, "human_resolution": fine, "top_k": 5}
     settings = Settings(compute={"workers": 1, "torch_threads": 1})
     with LiveServer(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
         if True:
@@ -438,5 +438,5 @@ def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait
             start = time.perf_counter()
             assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
             waited_s = time.perf_counter() - start
-            assert waited_s < tiny_s + 1.5, (waited_s, tiny_s)  # the slow plan (3 s alone) was stopped
+            assert waited_s < tiny_s + 1.5, (waited_s, tiny_s)  # the slow plan (over 1 s alone) was stopped
             assert counter(http, "handover_requests_cancelled", reason="disconnected") == 1
