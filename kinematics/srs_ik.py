@@ -254,6 +254,13 @@ def run_parts(B: int, run: Callable[[int, int], T]) -> list[T]:
     return [run(start, stop) for start, stop in zip(starts, stops, strict=True)]
 
 
+def compact_rows(size: int, N: int, dtype: np.dtype) -> tuple[np.ndarray, ...]:
+    """`solve_part`'s out for `size` targets written in order (found, q, valid, swivel, step): rows are written
+    only for targets with a feasible arc, and np.empty's untouched pages cost no memory."""
+    found, q, valid = np.empty(size, np.int64), np.empty((size, N, 7), dtype), np.empty((size, N), np.bool_)
+    return found, q, valid, np.empty((size, N), dtype), np.empty((size, N), dtype)
+
+
 def solve_part(
     rotations: np.ndarray,
     centres: np.ndarray,
@@ -292,14 +299,9 @@ def solve(
     B, N, dtype = rotations.shape[0], solutions_per_target(geometry, swivel_samples), rotations.dtype
 
     def run(start: int, stop: int) -> tuple[np.ndarray, ...]:
-        # Rows are written only for targets with a feasible arc: np.empty's untouched pages cost no memory.
-        found = np.empty(stop - start, dtype=np.int64)
-        q = np.empty((stop - start, N, 7), dtype=dtype)
-        valid = np.empty((stop - start, N), dtype=np.bool_)
-        swivel, step = np.empty((stop - start, N), dtype=dtype), np.empty((stop - start, N), dtype=dtype)
-        count = solve_part(rotations, centres, start, stop, swivel_samples, parameters, False, (found, q, valid, swivel,
-                           step))  # fmt: skip
-        return found[:count], q[:count], valid[:count], swivel[:count], step[:count]
+        out = compact_rows(stop - start, N, dtype)
+        count = solve_part(rotations, centres, start, stop, swivel_samples, parameters, False, out)
+        return tuple(array[:count] for array in out)
 
     parts = run_parts(B, run)
     found, q, valid, swivel, step = (torch.from_numpy(np.concatenate(arrays)) for arrays in zip(*parts, strict=True))

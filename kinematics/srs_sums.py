@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from kinematics.compiled import kernel
-from kinematics.srs_ik import parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_ik import compact_rows, parameters, run_parts, solutions_per_target, solve_part
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
@@ -130,9 +130,7 @@ def target_sums(
         start, stop, size = targets.start + offset, targets.start + end, end - offset
         R, p = np.empty((size, 3, 3), numpy_dtype), np.empty((size, 3), numpy_dtype)
         hand_frames(*arrays, start, stop, R, p)
-        # Rows are written only for targets with a feasible arc: np.empty's untouched pages cost no memory.
-        found, q, valid = np.empty(size, np.int64), np.empty((size, N, 7), numpy_dtype), np.empty((size, N), np.bool_)
-        swivel, step = np.empty((size, N), numpy_dtype), np.empty((size, N), numpy_dtype)
+        found, q, valid, swivel, step = compact_rows(size, N, numpy_dtype)
         count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
         solution_sums(q, valid, found, count, start, stop, rest, weights, cost[2], lam, *out)
         return True
