@@ -103,11 +103,14 @@ def test_sigterm_answers_the_plans_in_flight_then_exits_0():
             except httpx.ConnectError:
                 assert process.poll() is None and time.monotonic() < deadline, "the server did not start"
                 time.sleep(0.1)
-        slow = {"object": "mug", "goals": ["shelf_right_upright"], "region": {"counts": [3, 3, 3], "orientations": 16}}
+        # About a second on this machine (2026-12-20); the signal goes once the server reports it running.
+        slow = {"object": "mug", "goals": ["shelf_right_upright"], "region": {"counts": [4, 4, 4], "orientations": 64}}
         answers: list[httpx.Response] = []
         client = threading.Thread(target=lambda: answers.append(httpx.post(f"{url}/v1/plan", json=slow, timeout=60)))
         client.start()
-        time.sleep(0.3)  # the plan is in flight
+        while httpx.get(f"{url}/healthz").json()["running"] == 0:
+            assert client.is_alive(), "the plan ended before the server reported it running"
+            time.sleep(0.01)
         stopped = time.monotonic()
         process.send_signal(signal.SIGTERM)
         client.join(timeout=30)

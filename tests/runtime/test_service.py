@@ -24,10 +24,16 @@ from tests.live import TINY_PLAN
 from tests.runtime.test_pool import Loop, Switch, timed
 
 # One thread: a second one would wait for a core whenever another process is busy (a shared test machine).
-SETTINGS = Settings(compute={"workers": 1, "torch_threads": 1, "max_queue": 1})
+SETTINGS = Settings(
+    compute={"workers": 1, "torch_threads": 1, "max_queue": 1},
+    limits={"max_human_ik_targets": 3_000_000, "max_ik_solutions": 2_000_000_000},
+)
 TINY = PlanRequest.model_validate(TINY_PLAN)
-# Several seconds of scoring in chunks of a few tenths of a second (admitted by the default limits).
-SLOW = PlanRequest.model_validate({"object": "mug", "region": {"counts": [4, 4, 4], "orientations": 64}})
+# About 14 s of scoring on one thread (2026-12-20), in chunks of a few tenths of a second: far past the tests'
+# waits, on a faster machine or planner too (1.4 billion IK solutions, within SETTINGS' limits; 0.8 GB).
+SLOW = PlanRequest.model_validate(
+    {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 128}}
+)
 POSE = {"position": {"x": 0.4, "y": -0.1, "z": 1.2}}
 EVALUATE = EvaluateRequest.model_validate(
     {"object": "mug", "human_resolution": TINY_PLAN["human_resolution"], "world_T_object": POSE, "object_T_tool": POSE}
