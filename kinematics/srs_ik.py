@@ -30,7 +30,15 @@ import torch
 
 from kinematics.se3 import PoseError, rot_x, rot_y, rot_z
 from kinematics.solution import IKSolution
-from kinematics.srs_kernel import ARGUMENTS, NO_BEND_TEST, Parameters, group_tables, joints_range, solve_range
+from kinematics.srs_kernel import (
+    ARGUMENTS,
+    NO_BEND_TEST,
+    Parameters,
+    cut_range,
+    group_tables,
+    joints_range,
+    sinusoids_range,
+)
 
 TWO_PI = 2.0 * math.pi
 PART = 2048  # targets per kernel call: the unit of work that the threads share
@@ -272,15 +280,23 @@ def solve_part(
     out: tuple[np.ndarray, ...],
 ) -> int:
     """Solve targets `start:stop` of wrist frames (rotations [B, 3, 3], centres [B, 3]) into out = (found, q,
-    valid, swivel, step) as `kinematics.srs_kernel.solve_range` and `joints_range` write them, and return how
-    many have a feasible arc: the kernel's first pass, the atan2 of every solution's Euler angles in one NumPy
-    call (vectorised, several times faster than the kernel's own scalar atan2), and its second pass."""
+    valid, swivel, step) as the passes of `kinematics.srs_kernel` write them, and return how many have a feasible
+    arc: `sinusoids_range`, the atan2 of the limit sinusoids' roots in one NumPy call (vectorised, several
+    times faster than the kernel's own scalar atan2), `cut_range`, the atan2 of every solution's Euler angles in
+    another, and `joints_range`."""
     found, q, valid, swivel, step = out
-    N = valid.shape[1]
-    y, x = np.empty((stop - start, N, ARGUMENTS)), np.empty((stop - start, N, ARGUMENTS))
-    code, elbow = np.empty((stop - start, N), dtype=np.int8), np.empty(stop - start)
-    count = solve_range(rotations, centres, start, stop, samples, *parameters, dense, found, swivel, step, y, x, code,
-                        elbow)  # fmt: skip
+    size, N = stop - start, valid.shape[1]
+    source, elbow = np.empty(size, np.int64), np.empty(size)
+    coefficients, sinusoids = np.empty((size, 2, 3, 3, 3)), np.empty((size, 12, 3))
+    has_roots, roots_y, roots_x = np.empty((size, 12), np.bool_), np.empty((size, 24)), np.empty((size, 24))
+    reached = sinusoids_range(rotations, centres, start, stop, parameters.lengths, parameters.limits, parameters.rows,
+                              parameters.bend, parameters.eps, source, coefficients, sinusoids, has_roots, roots_y,
+                              roots_x, elbow)  # fmt: skip
+    roots = np.arctan2(roots_y[:reached], roots_x[:reached], out=roots_y[:reached])
+    y, x = np.empty((reached, N, ARGUMENTS)), np.empty((reached, N, ARGUMENTS))
+    code = np.empty((reached, N), dtype=np.int8)
+    count = cut_range(roots, has_roots, sinusoids, coefficients, source, reached, samples, parameters.branches,
+                      parameters.tables, dense, found, swivel, step, y, x, code, elbow)  # fmt: skip
     angles = np.arctan2(y[:count], x[:count], out=y[:count])
     joints_range(angles, code, elbow, found, count, dense, samples, parameters.signs, parameters.limits,
                  parameters.branches, parameters.eps, q, valid)  # fmt: skip

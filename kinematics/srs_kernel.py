@@ -3,9 +3,10 @@
 Per target it finds the swivel arcs on which every joint is within its limits, spreads the samples over them and
 computes the joint values, all in float64 scalars (the inputs may be float32). As eager torch, the same steps
 were some 250 operations over [targets, arcs] tensors, each a pass through memory; here they stay in registers.
-Two passes: `solve_range` writes each solution's atan2 arguments, which NumPy takes vectorised, and
-`joints_range` makes the joints from their values (`kinematics.srs_ik.solve_part`). Both are free of the GIL, so
-threads split a batch (`kinematics.srs_ik.solve`).
+Three passes, two of them around NumPy's vectorised atan2: `sinusoids_range` writes each target's limit
+sinusoids and their roots' atan2 arguments, `cut_range` cuts the swivel circle at the roots, spreads the samples
+and writes each solution's atan2 arguments, and `joints_range` makes the joints from their values
+(`kinematics.srs_ik.solve_part`). All are free of the GIL, so threads split a batch (`kinematics.srs_ik.solve`).
 
 The parameters of an arm (`Parameters`) are flat arrays made once per geometry by `kinematics.srs_ik`.
 """
@@ -25,7 +26,7 @@ TINY = np.finfo(np.float64).tiny
 NO_BEND_TEST = -3.0  # `Parameters.bend` where the hand-bend test does not apply
 ARGUMENTS = 7  # atan2 evaluations per solution: four for the shoulder's Euler angles, three for the wrist's
 LOCK_TOTAL, LOCK_DIFFERENCE = 1, 2  # `shoulder_arguments`: which Euler sum to keep at the gimbal lock
-LIVE, FEASIBLE = 1, 2  # `solve_target`'s flags of a solution (its branch pair has a feasible arc; its own arc is
+LIVE, FEASIBLE = 1, 2  # `_samples`' flags of a solution (its branch pair has a feasible arc; its own arc is
 # feasible), beside 4 x its shoulder's lock in one code
 
 
@@ -211,12 +212,12 @@ def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
 
 
 @kernel(inline=True)
-def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt: skip
-    """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and its
-    roots into cuts[first] and cuts[second] as (angle in [0, 2pi), k), or (0, -1) both where it has none. For
-    a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase, with
-    sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
-    transcendental, and their angles from one atan2 each."""
+def _limit_sinusoid(coefficients, rows, k, sinusoids, roots_y, roots_x):  # fmt: skip
+    """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and the
+    atan2 arguments of its roots into roots_y and roots_x [2k], [2k + 1]; whether it has roots ((0, 1) both where
+    not). For a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase,
+    with sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
+    transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
     group = 0 if k < 6 else 1
     y, x = int(rows[k, 0]), int(rows[k, 1])
     for c in range(3):
@@ -230,8 +231,19 @@ def _limit_roots(coefficients, rows, k, sinusoids, cuts, first, second):  # fmt:
     if amplitude > 1e-12 and abs(ratio) <= 1.0:
         a, b = a / amplitude, b / amplitude
         root = math.sqrt(1.0 - ratio * ratio)  # cos(base)
-        cuts[first, 0] = remainder(math.atan2(ratio * a - root * b, root * a + ratio * b))
-        cuts[second, 0] = remainder(math.atan2(ratio * a + root * b, ratio * b - root * a))
+        roots_y[2 * k], roots_x[2 * k] = ratio * a - root * b, root * a + ratio * b
+        roots_y[2 * k + 1], roots_x[2 * k + 1] = ratio * a + root * b, ratio * b - root * a
+        return True
+    roots_y[2 * k], roots_x[2 * k], roots_y[2 * k + 1], roots_x[2 * k + 1] = 0.0, 1.0, 0.0, 1.0
+    return False
+
+
+@kernel(inline=True)
+def _cut(roots, has_roots, k, cuts, first, second):  # fmt: skip
+    """Sinusoid k's roots (their atan2 values roots[2k], [2k + 1]) into cuts[first] and cuts[second] as (angle
+    in [0, 2pi), k), or (0, -1) both where it has none."""
+    if has_roots[k]:
+        cuts[first, 0], cuts[second, 0] = remainder(roots[2 * k]), remainder(roots[2 * k + 1])
         cuts[first, 1], cuts[second, 1] = k, k
     else:
         cuts[first, 0], cuts[second, 0] = 0.0, 0.0
@@ -307,33 +319,13 @@ def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
             )
 
 
-@kernel()
-def workspace():
-    """Scratch arrays for `solve_target`, one set per range of targets (allocating them per target would cost
-    more than most targets' whole test)."""
-    return (
-        np.empty((3, 3)),  # the shoulder rotation at psi = 0
-        np.empty((2, 3, 3, 3)),  # each group's rotation as (sin psi, cos psi, 1) coefficients
-        np.empty((12, 3)),  # the limit sinusoids
-        np.empty((ARCS, 2)),  # the cuts: angle, owner
-        np.empty(ARCS),  # the arcs' lengths
-        np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
-        np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
-        np.empty(ARCS),  # each arc's share of the samples
-        np.empty(ARCS),  # their running sum
-        np.empty((3, 3)),  # a group's rotation
-    )
-
-
 @kernel(inline=True)
-def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swivel, step, y, x, code):
-    """Solve one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder frame that passes
-    `within_reach` (`solve_range`, into which it is inlined, tests that first: most targets fail it): whether
-    it has a feasible swivel arc, and its elbow angle. Where it has one, its N solutions (branch pairs x
-    `samples`) go into swivel and step [N], the atan2 arguments of their Euler angles into y and x [N, 7] and
-    their codes into code [N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock; `joints_range` finishes them).
-    `work` is a `workspace()`."""
-    ref, coefficients, sinusoids, cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation = work
+def _swivel_sinusoids(R, p, lengths, rows, eps, ref, rotation, coefficients, sinusoids, has_roots, roots_y,
+                      roots_x):  # fmt: skip
+    """The swivel parametrisation of one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder
+    frame: each group's rotation as (sin psi, cos psi, 1) coefficients into coefficients [2, 3, 3, 3], its limit
+    sinusoids and their roots' atan2 arguments (`_limit_sinusoid`); returns the elbow angle. ref and rotation
+    are [3, 3] scratch."""
     upper, fore = lengths[0], lengths[1]
     distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
     elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
@@ -386,19 +378,74 @@ def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swiv
             coefficients[1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
             coefficients[1, 1, j, c] = rotation[1, j]
             coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
+    for k in range(12):
+        has_roots[k] = _limit_sinusoid(coefficients, rows, k, sinusoids, roots_y, roots_x)
+    return elbow
 
-    # Cut the swivel circle where a joint meets a limit (roots of a sin psi + b cos psi + c; missing roots
-    # are 0, giving empty arcs) and sort the cuts: between consecutive cuts each sinusoid keeps its sign, and
-    # with it whether a group is within its limits on a branch (`Parameters.tables`). The wrist's own cuts
-    # first: most targets that reach this far have no swivel angle at which the wrist is within its limits.
+
+@kernel()
+def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps, source, coefficients, sinusoids,
+                    has_roots, roots_y, roots_x, elbow):  # fmt: skip
+    """The first pass over targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3])
+    in the shoulder frame: writes, in order, the indices of the targets that pass `within_reach` (every other
+    has no solution) into `source` and returns how many; their swivel parametrisation (`_swivel_sinusoids`)
+    into coefficients [., 2, 3, 3, 3], sinusoids [., 12, 3], has_roots [., 12], roots_y and roots_x [., 24]
+    and elbow [.], in the same order. `cut_range` goes on once the roots' atan2 are taken
+    (`kinematics.srs_ik.solve_part`)."""
+    ref, rotation = np.empty((3, 3)), np.empty((3, 3))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    count = 0
+    for b in range(start, stop):
+        for i in range(3):
+            p[i] = p_all[b, i]
+            for j in range(3):
+                R[i, j] = R_all[b, i, j]
+        if not within_reach(R, p, lengths, limits, bend, eps):
+            continue
+        source[count] = b
+        elbow[count] = _swivel_sinusoids(R, p, lengths, rows, eps, ref, rotation, coefficients[count], sinusoids[count],
+                                         has_roots[count], roots_y[count], roots_x[count])  # fmt: skip
+        count += 1
+    return count
+
+
+@kernel()
+def workspace():
+    """Scratch arrays for `_samples`, one set per range of targets (allocating them per target would cost more
+    than most targets' whole test)."""
+    return (
+        np.empty((ARCS, 2)),  # the cuts: angle, owner
+        np.empty(ARCS),  # the arcs' lengths
+        np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
+        np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
+        np.empty(ARCS),  # each arc's share of the samples
+        np.empty(ARCS),  # their running sum
+        np.empty((3, 3)),  # a group's rotation
+    )
+
+
+@kernel(inline=True)
+def _samples(roots, has_roots, sinusoids, coefficients, samples, branches, tables, work, swivel, step, y, x,
+             code):  # fmt: skip
+    """One target's arcs and samples from its swivel parametrisation (`_swivel_sinusoids`, with its roots' atan2
+    values roots [24]): whether it has a feasible swivel arc. Where it has one, its N solutions (branch pairs x
+    `samples`) go into swivel and step [N], the atan2 arguments of their Euler angles into y and x [N, 7] and
+    their codes into code [N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock; `joints_range` finishes them).
+    `work` is a `workspace()`."""
+    cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation = work
+    # Cut the swivel circle where a joint meets a limit (missing roots are 0, giving empty arcs) and sort the
+    # cuts: between consecutive cuts each sinusoid keeps its sign, and with it whether a group is within its
+    # limits on a branch (`Parameters.tables`). The wrist's own cuts first: most targets that reach this far
+    # have no swivel angle at which the wrist is within its limits.
     cuts[0, 0], cuts[0, 1] = 0.0, -1.0
     for k in range(6, 12):
-        _limit_roots(coefficients, rows, k, sinusoids, cuts, k - 5, k + 1)
+        _cut(roots, has_roots, k, cuts, k - 5, k + 1)
     _sort(cuts, 13)
     if not _wrist_feasible_somewhere(cuts, 13, sinusoids, tables):
-        return False, elbow
+        return False
     for k in range(6):
-        _limit_roots(coefficients, rows, k, sinusoids, cuts, 13 + k, 19 + k)
+        _cut(roots, has_roots, k, cuts, 13 + k, 19 + k)
     _sort(cuts, ARCS)
     longest, state = _signs_on_longest(cuts, ARCS, sinusoids, 0, 12)
     for offset in range(ARCS):
@@ -417,7 +464,7 @@ def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swiv
         for m in range(ARCS):
             any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
     if not any_feasible:
-        return False, elbow
+        return False
 
     # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
     # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
@@ -445,6 +492,10 @@ def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swiv
         spacing = cumulative[ARCS - 1] / samples
         live = total > 0.0
         segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc: the targets grow
+        # Within an arc consecutive samples are a constant turn apart: its (sin, cos) turn the last sample's
+        # into the next one's, so that only an arc's first sample takes a sine and a cosine.
+        turning = -1  # the arc whose turn is in (sin_turn, cos_turn)
+        sin_psi, cos_psi, sin_turn, cos_turn = 0.0, 1.0, 0.0, 1.0
         for s in range(samples):
             n = combo * samples + s
             target = (s + 0.5) * spacing
@@ -459,48 +510,47 @@ def solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swiv
                 for k in range(ARGUMENTS):
                     y[n, k], x[n, k] = 0.0, 0.0
                 continue
-            sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+            if segment == turning and 0.0 <= fraction <= 1.0:
+                sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
+            else:
+                sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+                turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
+                sin_turn, cos_turn = math.sin(turn), math.cos(turn)
+                turning = segment if 0.0 <= fraction <= 1.0 else -1
             _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
             lock = shoulder_arguments(rotation, y[n], x[n])
             _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
             wrist_arguments(rotation, y[n], x[n])
             code[n] = LIVE + (FEASIBLE if feasible[segment] else 0) + 4 * lock
-    return True, elbow
+    return True
 
 
 @kernel()
-def solve_range(R_all, p_all, start, stop, samples, lengths, signs, limits, rows, branches, tables, bend, eps, dense,
-                found, swivel, step, y, x, code, elbow):  # fmt: skip
-    """The first pass over targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all
-    [B, 3]) in the shoulder frame: writes, in order, the indices of the targets with a feasible swivel arc into
-    `found` and returns how many; every other target has no solution. Their solutions' swivel angles and
-    spacing go into swivel and step [., N] (N = branch pairs x `samples`): row b of [B, N] arrays where `dense`
-    (the other rows are left as they are), else in order from row 0; their atan2 arguments into y and x
-    [., N, 7], codes into code [., N] and elbow angles into elbow [.], in order (`joints_range` finishes them
-    once the atan2 are taken, `kinematics.srs_ik.solve_part`)."""
+def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples, branches, tables, dense, found,
+              swivel, step, y, x, code, elbow):  # fmt: skip
+    """The second pass, over the first `count` targets of `sinusoids_range` (its source, sinusoids,
+    coefficients, has_roots and elbow [.], in place) with the atan2 values of their roots [., 24]: writes, in
+    order, the indices of the targets with a feasible swivel arc into `found` and returns how many; every other
+    target has no solution. Their solutions' swivel angles and spacing go into swivel and step [., N] (N =
+    branch pairs x `samples`): row b of [B, N] arrays where `dense` (the other rows are left as they are), else in
+    order from row 0; their atan2 arguments into y and x [., N, 7], codes into code [., N] and elbow angles into
+    elbow [.], in order (`joints_range` finishes them once the atan2 are taken)."""
     work = workspace()
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    count = 0
-    for b in range(start, stop):
-        for i in range(3):
-            p[i] = p_all[b, i]
-            for j in range(3):
-                R[i, j] = R_all[b, i, j]
-        if not within_reach(R, p, lengths, limits, bend, eps):
-            continue
-        row = b if dense else count
-        solved, elbow[count] = solve_target(R, p, samples, lengths, rows, branches, tables, eps, work, swivel[row],
-                                            step[row], y[count], x[count], code[count])  # fmt: skip
-        if solved:
-            found[count] = b
-            count += 1
-    return count
+    solved = 0
+    for i in range(count):
+        b = source[i]
+        row = b if dense else solved
+        if _samples(roots[i], has_roots[i], sinusoids[i], coefficients[i], samples, branches, tables, work,
+                    swivel[row], step[row], y[solved], x[solved], code[solved]):  # fmt: skip
+            found[solved] = b
+            elbow[solved] = elbow[i]
+            solved += 1
+    return solved
 
 
 @kernel()
 def joints_range(angles, code, elbow, found, count, dense, samples, signs, limits, branches, eps, q, valid):
-    """The second pass of `solve_range`: the joint values of its first `count` targets' solutions from the
+    """The last pass (after `cut_range`): the joint values of its first `count` targets' solutions from the
     atan2 values of their arguments (angles [., N, 7]), their codes and elbow angles, into q [., N, 7] and
     valid [., N]: row found[row] where `dense`, else row. A solution is valid where its arc is feasible and its
     joints lie within their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero."""

@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PROBE = """
 from kinematics import srs_kernel
-print(type(srs_kernel.solve_range._cache).__name__, srs_kernel.remainder(7.0))
+print(type(srs_kernel.sinusoids_range._cache).__name__, srs_kernel.remainder(7.0))
 """
 
 
@@ -46,7 +46,7 @@ COMPILE = """
 import kinematics
 from kinematics import capsule_bounds, pr2_kernel, srs_kernel, srs_sums
 kinematics.compile_kernels()
-dtypes = sorted({str(signature[0].dtype) for signature in srs_kernel.solve_range.signatures})
+dtypes = sorted({str(signature[0].dtype) for signature in srs_kernel.sinusoids_range.signatures})
 sums_dtypes = sorted({str(signature[0].dtype) for signature in srs_sums.solution_sums.signatures})
 pr2 = (len(pr2_kernel.branches.signatures), len(pr2_kernel.refine.signatures))
 print(*dtypes, *sums_dtypes, *pr2, len(capsule_bounds.sphere_bounds.signatures))
