@@ -2,7 +2,8 @@
 beside the previous implementation's closed form (a `git worktree` of `--baseline`, main by default).
 
 Each (tree, solver, batch size) runs in a fresh process so that its peak RSS is its own, the trees alternately.
-Prints one JSON document.
+Prints one JSON document; `cpu_median_s` is a call's process CPU time (all threads), which moves less than its
+latency on a busy machine.
 
     .venv/bin/python benchmarks/ik_throughput.py [--sizes 1 1000 100000] [--repeats 5] [--baseline main]
 """
@@ -47,11 +48,12 @@ def measure(solver: str, size: int, repeats: int) -> dict:
     if run_small is not None:
         run_small(targets[:1])  # first-call set-up outside the timing
     baseline_rss = reset_peak_rss()
-    seconds, solution = [], None
+    seconds, cpu, solution = [], [], None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         solution = run()
         seconds.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
     assert solution is not None
     median = statistics.median(seconds)
     return {
@@ -60,6 +62,7 @@ def measure(solver: str, size: int, repeats: int) -> dict:
         "repeats": repeats,
         "median_s": median,
         "per_call_ms": 1e3 * median,
+        "cpu_median_s": statistics.median(cpu),
         "targets_per_s": size / median,
         "solutions_per_s": float(solution.valid.sum()) / median,
         "success_rate": float(solution.valid.any(-1).float().mean()),
