@@ -45,7 +45,9 @@ def test_an_evaluation_stops_in_its_goal_ik():
 
 
 def test_scoring_stops_between_chunks():
-    request = PlanRequest(object="mug", swivel_samples=64)  # ~15.9 M solutions, 31 chunks
+    # ~5.5 s of scoring on one thread (2026-12-20; 64 swivel samples on the default grid took 0.41 s, which a faster
+    # machine finished within the 0.3 s budget): 699 M solutions in some 1,300 chunks of a few milliseconds.
+    request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 64})
     assert overshoot(lambda deadline: run_plan(request, deadline), 0.3, "scoring candidates") < OVERSHOOT_S
 
 
