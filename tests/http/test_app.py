@@ -425,18 +425,18 @@ def counter(http: httpx.Client, name: str, **labels: str) -> float:
 
 
 def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait():
-    fine = {"metres": 0.02, "radians": 0.3927}
-    slow = {**TINY_PLAN, "region": {"counts": [3, 3, 4], "orientations": 128}, "human_resolution": fine, "top_k": 5}
-    settings = Settings(compute={"workers": 1, "torch_threads": 1})
+    # About 5.5 s alone on one thread (2026-12-20; 699 M solutions, admitted by the raised limit): a plan that kept
+    # running after its client left would hold the next one up for seconds, far past the 1.5 s allowed below.
+    slow = {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 64}, "top_k": 5}
+    settings = Settings(compute={"workers": 1, "torch_threads": 1}, limits={"max_ik_solutions": 1_000_000_000})
     with LiveServer(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
-        if True:
-            start = time.perf_counter()
-            assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
-            tiny_s = time.perf_counter() - start
-            with pytest.raises(httpx.ReadTimeout), httpx.Client(base_url=live.url, timeout=0.5) as impatient:
-                impatient.post("/v1/plan", json=slow)  # hangs up after 0.5 s, its plan running
-            start = time.perf_counter()
-            assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
-            waited_s = time.perf_counter() - start
-            assert waited_s < tiny_s + 1.5, (waited_s, tiny_s)  # the slow plan (over 1 s alone) was stopped
-            assert counter(http, "handover_requests_cancelled", reason="disconnected") == 1
+        start = time.perf_counter()
+        assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
+        tiny_s = time.perf_counter() - start
+        with pytest.raises(httpx.ReadTimeout), httpx.Client(base_url=live.url, timeout=0.5) as impatient:
+            impatient.post("/v1/plan", json=slow)  # hangs up after 0.5 s, its plan running
+        start = time.perf_counter()
+        assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200
+        waited_s = time.perf_counter() - start
+        assert waited_s < tiny_s + 1.5, (waited_s, tiny_s)  # the slow plan was stopped
+        assert counter(http, "handover_requests_cancelled", reason="disconnected") == 1
