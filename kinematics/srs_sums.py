@@ -47,21 +47,43 @@ def _product(A, B, out):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j] + A[i, 3] * B[3, j]
 
 
-@kernel()
-def hand_frames(base_T_object, object_T_palm, palm_T_hand, start, stop, R, p):  # fmt: skip
-    """The hand frames of targets `start:stop` (b = p * K + k), `base_T_object[b // K] @ object_T_palm[b % K] @
-    palm_T_hand` in float64, rounded into R [stop - start, 3, 3] and p [stop - start, 3] (the IK's dtype)."""
+@kernel(inline=True)
+def _hand_frame(base_T_object, object_T_palm, palm_T_hand, b, base_T_palm, base_T_hand, R, p, row):
+    """Target b's (p * K + k) hand frame `base_T_object[b // K] @ object_T_palm[b % K] @ palm_T_hand` in float64,
+    rounded into R[row] [3, 3] and p[row] [3]; base_T_palm [4, 4] (last row 0 0 0 1) and base_T_hand [3, 4] are
+    scratch."""
     K = object_T_palm.shape[0]
+    _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
+    _product(base_T_palm, palm_T_hand, base_T_hand)
+    for i in range(3):
+        p[row, i] = base_T_hand[i, 3]
+        for j in range(3):
+            R[row, i, j] = base_T_hand[i, j]
+
+
+@kernel()
+def _frame_scratch():
+    """`_hand_frame`'s scratch: base_T_palm [4, 4] with its last row set, base_T_hand [3, 4]."""
     base_T_palm = np.empty((4, 4))
     base_T_palm[3, 0], base_T_palm[3, 1], base_T_palm[3, 2], base_T_palm[3, 3] = 0.0, 0.0, 0.0, 1.0
-    base_T_hand = np.empty((3, 4))
+    return base_T_palm, np.empty((3, 4))
+
+
+@kernel()
+def hand_frames(base_T_object, object_T_palm, palm_T_hand, start, stop, R, p):  # fmt: skip
+    """The hand frames (`_hand_frame`) of targets `start:stop` into R [stop - start, 3, 3] and p [stop - start,
+    3] (the IK's dtype)."""
+    base_T_palm, base_T_hand = _frame_scratch()
     for b in range(start, stop):
-        _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
-        _product(base_T_palm, palm_T_hand, base_T_hand)
-        for i in range(3):
-            p[b - start, i] = base_T_hand[i, 3]
-            for j in range(3):
-                R[b - start, i, j] = base_T_hand[i, j]
+        _hand_frame(base_T_object, object_T_palm, palm_T_hand, b, base_T_palm, base_T_hand, R, p, b - start)
+
+
+@kernel()
+def listed_hand_frames(base_T_object, object_T_palm, palm_T_hand, targets, R, p):  # fmt: skip
+    """The hand frames (`_hand_frame`) of the targets `targets` [M] into R [M, 3, 3] and p [M, 3]."""
+    base_T_palm, base_T_hand = _frame_scratch()
+    for row in range(targets.shape[0]):
+        _hand_frame(base_T_object, object_T_palm, palm_T_hand, targets[row], base_T_palm, base_T_hand, R, p, row)
 
 
 @kernel()

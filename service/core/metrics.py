@@ -3,7 +3,8 @@
 Per (handover pose p, human grasp k) the IK solutions s reduce to `count`, `Z = sum_s exp(-lam (C - m_p))`,
 `E = sum_s exp(-lam (C - m_p)) C`, `S = sum_s C` and `least = min_s C`, with a shift m_p (the least cost at
 pose p) that cancels in every ratio and keeps large lam from underflowing. A robot grasp r only masks human
-grasps: `A[k, r]` is 1 where r leaves k free. Then, for all (p, r) at once:
+grasps: `A[k, r]` is 1 where r leaves k free. Then, for all (p, r) at once (each `X @ A` summed over k in
+order, pose by pose, by `free_sums`: a pose's metrics are the same bits whatever other poses are scored with it):
 
 - feasibility: `count @ A` configurations at the handover, plus, with goals, the goal configurations of the
   grasps that have one at the handover;
@@ -21,7 +22,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
+
+from kinematics.compiled import kernel
 
 DTYPE = torch.float64  # reductions and metrics; IK runs in float32
 
@@ -131,29 +135,69 @@ class CandidateMetrics:
     available: torch.Tensor
 
 
+@kernel()
+def _free_sums(x, first, grasps, out):
+    """out[i, r, p] = the sum of x[i, k, p] over the grasps k = grasps[first[r]:first[r + 1]], in that order."""
+    n, _, P = x.shape
+    for i in range(n):
+        for r in range(first.shape[0] - 1):
+            for p in range(P):
+                out[i, r, p] = 0.0
+            for e in range(first[r], first[r + 1]):
+                k = grasps[e]
+                for p in range(P):
+                    out[i, r, p] += x[i, k, p]
+
+
+def free_sums(values: list[torch.Tensor], free: torch.Tensor) -> list[torch.Tensor]:
+    """Each of `values` [P, K] @ A for the free-grasp matrix A [K, R]: per (p, r) the sum of row p over the human
+    grasps that r leaves free, in grasp order (the same bits for a pose alone as among any others)."""
+    free_T = free.T.contiguous().numpy()
+    grasps = np.nonzero(free_T)[1].astype(np.int64)  # row-major: each robot grasp's free grasps, in order
+    first = np.concatenate(([0], np.cumsum(free_T.sum(1)))).astype(np.int64)
+    x = torch.stack([v.to(DTYPE) for v in values]).transpose(1, 2).contiguous().numpy()  # [n, K, P]
+    out = np.empty((x.shape[0], free_T.shape[0], x.shape[2]))
+    _free_sums(x, first, grasps, out)
+    return list(torch.from_numpy(out).transpose(1, 2).contiguous())
+
+
 def candidate_metrics(hand: GraspStats, free: torch.Tensor, goals: GoalCosts | None) -> CandidateMetrics:
     """Metrics of every (p, r) from handover stats [P, K] and the free-grasp matrix A [K, R]."""
-    A = free.to(DTYPE)
-    count = hand.count @ A
-    Z = hand.Z @ A
+    if goals is None:
+        count, Z, E, S = free_sums([hand.count, hand.Z, hand.E, hand.S], free)
+    else:
+        reached = hand.count > 0
+        has_goal = goals.count > 0
+        goal_sum = torch.where(reached & has_goal, goals.average * goals.count, 0.0)  # sum of the goal costs
+        regrasps = torch.where(has_goal, 0.0, hand.count)  # one regrasp per handover configuration
+        sums = free_sums(
+            [
+                hand.count,
+                hand.Z,
+                hand.E,
+                hand.S,
+                hand.Z * goals.expected,
+                hand.count * goals.average,
+                reached.to(DTYPE) * goals.count,
+                hand.S + goal_sum + regrasps * goals.average,
+                regrasps,
+            ],
+            free,
+        )
+        count, Z, E, S, goal_Z, goal_count, goal_configurations, pooled_sum, regrasp_count = sums
     available = count > 0
     denominator = torch.where(available, Z, 1.0)
-    expected_handover = (hand.E @ A) / denominator
-    average_handover = (hand.S @ A) / torch.where(available, count, 1.0)
+    expected_handover = E / denominator
+    average_handover = S / torch.where(available, count, 1.0)
     feasibility = count
     if goals is None:
         expected_goal = torch.zeros_like(expected_handover)
         average = average_pooled = average_handover
     else:
-        expected_goal = ((hand.Z * goals.expected) @ A) / denominator
-        average = average_handover + ((hand.count * goals.average) @ A) / torch.where(available, count, 1.0)
-        reached = hand.count > 0
-        feasibility = count + (reached.to(DTYPE) * goals.count) @ A
-        has_goal = goals.count > 0
-        goal_sum = torch.where(reached & has_goal, goals.average * goals.count, 0.0)  # sum of the goal costs
-        regrasps = torch.where(has_goal, 0.0, hand.count)  # one regrasp per handover configuration
-        pooled_sum = (hand.S + goal_sum + regrasps * goals.average) @ A
-        average_pooled = pooled_sum / torch.where(available, feasibility + regrasps @ A, 1.0)
+        expected_goal = goal_Z / denominator
+        average = average_handover + goal_count / torch.where(available, count, 1.0)
+        feasibility = count + goal_configurations
+        average_pooled = pooled_sum / torch.where(available, feasibility + regrasp_count, 1.0)
     nan = torch.full_like(count, torch.nan)
 
     def masked(value: torch.Tensor) -> torch.Tensor:

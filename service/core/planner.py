@@ -10,12 +10,14 @@ value of the computing process) is checked between chunks of every phase: goal I
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import torch
 
 from kinematics.pr2_ik import farthest_from_limits, solve_pr2
 from kinematics.se3 import invert
+from service.core import bounds as bounded
 from service.core.collision import robot_clear
 from service.core.conflicts import free_grasps
 from service.core.costs import WeightedDistance
@@ -134,9 +136,10 @@ def reach(problem: Problem, world_T_tool: torch.Tensor) -> tuple[torch.Tensor, t
 
 @dataclass
 class Search:
-    """Every candidate of a problem scored: what `select` ranks, once per metric, and the handover stats `hand`
+    """The candidates of a problem scored: what `select` ranks, once per metric, and the handover stats `hand`
     [P, K] of each (handover pose, human grasp) (counts, sums and least costs: what bounds the search under the
-    body checks)."""
+    body checks). Every candidate, unless `bounds` is set: then only the poses it marks scored, and `select`
+    scores more as it needs them (`service.core.bounds`)."""
 
     grasps: Grasps
     poses: torch.Tensor
@@ -144,14 +147,38 @@ class Search:
     metrics: CandidateMetrics
     hand: GraspStats
     timings: dict[str, float]
+    bounds: bounded.PoseBounds | None = None
 
     @property
     def candidates(self) -> int:
         return self.poses.shape[0] * len(self.grasps.robot)
 
+    def score_below(self, problem: Problem, value: float, deadline: float | None) -> bool:
+        """Score every pose not yet scored that may hold a candidate scoring at most `value` (its time added to
+        `timings["score"]`); whether any was."""
+        if self.bounds is None:
+            return False
+        start = time.perf_counter()
+        goals = self.goals.costs if self.goals is not None else None
+        more = bounded.score_below(problem, self.poses, self.grasps.human.object_T_grasp, self.grasps.free, goals,
+                                   value, self.metrics, self.hand, self.bounds, deadline)  # fmt: skip
+        self.timings["score"] += time.perf_counter() - start
+        return more
 
-def search(problem: Problem, region: HandoverRegion, deadline: float | None = None) -> Search:
-    """Discretise, solve the goals, and score every candidate (robot grasp x handover pose)."""
+    def available(self, problem: Problem, deadline: float | None) -> int:
+        """How many candidates leave the person a configuration at the handover."""
+        count = int(self.metrics.available.sum())
+        if self.bounds is None:
+            return count
+        free = self.grasps.free
+        return count + bounded.available(problem, self.poses, self.grasps.human.object_T_grasp, free, self.bounds,
+                                         deadline)  # fmt: skip
+
+
+def _prepare(
+    problem: Problem, region: HandoverRegion, deadline: float | None
+) -> tuple[Grasps, torch.Tensor, GoalSolutions | None, dict[str, float]]:
+    """The grasps, handover poses and goal solutions of a search, and their timings."""
     start = time.perf_counter()
     grasps = discretise_grasps(problem)
     poses = region.poses(problem.person)
@@ -159,10 +186,29 @@ def search(problem: Problem, region: HandoverRegion, deadline: float | None = No
     mark = time.perf_counter()
     goals = solve_goals(problem, grasps.human, deadline)
     timings["goal_ik"] = time.perf_counter() - mark
+    return grasps, poses, goals, timings
+
+
+def search(problem: Problem, region: HandoverRegion, deadline: float | None = None) -> Search:
+    """Discretise, solve the goals, and score every candidate (robot grasp x handover pose)."""
+    grasps, poses, goals, timings = _prepare(problem, region, deadline)
     mark = time.perf_counter()
     metrics, hand = score_candidates(problem, grasps, poses, goals, deadline)
     timings["score"] = time.perf_counter() - mark
     return Search(grasps, poses, goals, metrics, hand, timings)
+
+
+def bounded_search(problem: Problem, region: HandoverRegion, metric: str, deadline: float | None = None) -> Search:
+    """`search` for `select` by one cost metric (where `bounds.applies`): the poses of least bound scored, the
+    rest left for `select` to score as it needs them."""
+    grasps, poses, goals, timings = _prepare(problem, region, deadline)
+    goal_costs = goals.costs if goals is not None else None
+    mark = time.perf_counter()
+    metrics, hand, pose_bounds = bounded.bounded_search(
+        problem, poses, grasps.human.object_T_grasp, grasps.free, goal_costs, metric, deadline
+    )
+    timings["score"] = time.perf_counter() - mark
+    return Search(grasps, poses, goals, metrics, hand, timings, pose_bounds)
 
 
 @dataclass
@@ -234,6 +280,9 @@ class _Found:
         return torch.cat(self.indices)[order], torch.cat(self.q)[order], clear
 
 
+Remake = Callable[[], tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]]
+
+
 def _walk(
     problem: Problem,
     scored: Search,
@@ -245,18 +294,35 @@ def _walk(
     deadline: float | None,
     batch_size: int,
     group_size: int,
-) -> None:
+    remake: Remake | None = None,
+    cap: float = torch.inf,
+) -> torch.Tensor:
     """Check candidates `order` (flat indices p * R + r) in batches down it (`REACH_BATCH`, then four times as
     many each time, up to `batch_size`), until `top_k` found rank at least as well as the next one's `bound` (lower
     is better; None: until `top_k` are found): the PR2's reach, and with `body_clearance` set, each reached
     candidate re-scored without the person's configurations near the PR2 (`group_size` at a time, best first; a
-    candidate left with none drops out)."""
+    candidate left with none drops out). Returns the order walked.
+
+    In a bounded search `remake` makes (order, bound, values) anew, `values` [len(order)] rising along the order
+    (the scores of a ranking, the bounds of a pool), which take in every candidate valued below `cap`. Before
+    each batch, every pose that may hold a candidate valued at most the one after the batch (`cap` where there
+    is none) is scored, and the order made anew if any was: a new candidate is valued above that one, so what
+    was walked stays as it was, and so does the batch and the one after it."""
     grasps, poses = scored.grasps, scored.poses
     R = len(grasps.robot)
     sign = -1.0 if metric == "feasibility" else 1.0
     score = getattr(scored.metrics, metric).flatten()
+    values = remake()[2] if remake is not None else None
     start, size = 0, REACH_BATCH
-    while start < order.shape[0]:
+    while True:
+        if remake is not None and values is not None:
+            after = start + size
+            last = min(float(values[after]), cap) if after < order.shape[0] else cap
+            if scored.score_below(problem, last, deadline):
+                order, bound, values = remake()
+                continue
+        if start >= order.shape[0]:
+            break
         _check(deadline, "checking the PR2's reach")
         batch = order[start : start + size]
         p, r = batch // R, batch % R
@@ -284,9 +350,10 @@ def _walk(
             upcoming = float(bound[following]) if bound is not None and following < order.shape[0] else torch.inf
             if found.settled(top_k, upcoming):
                 found.checked += following - start
-                return
+                return order
         found.checked += batch.shape[0]
         start, size = start + batch.shape[0], min(4 * size, batch_size)
+    return order
 
 
 def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: float | None = None) -> Selection:
@@ -301,29 +368,47 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     order of the bounds, until the `top_k`-th found is at most the next bound.
     """
     grasps, poses = scored.grasps, scored.poses
+    if scored.bounds is not None and scored.bounds.metric != metric:
+        raise ValueError(f"metric: this search is bounded for {scored.bounds.metric!r}, not {metric!r}")
     timings = dict(scored.timings)
     mark = time.perf_counter()
     R = len(grasps.robot)
     order = ranking(scored.metrics, metric)
     found = _Found()
+    bounded_search = scored.bounds is not None
     if metric == "feasibility" and problem.body_clearance is not None:
         bound = -scored.metrics.feasibility.flatten()[order]
         _walk(problem, scored, metric, top_k, order, bound, found, deadline, REACH_BATCH, top_k)
     else:
-        _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k)
+
+        def ranked() -> tuple[torch.Tensor, None, torch.Tensor]:
+            order = ranking(scored.metrics, metric)
+            return order, None, getattr(scored.metrics, metric).flatten()[order]
+
+        remake = ranked if bounded_search else None
+        order = _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k, remake)
     if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
         kth = found.kth(top_k)
         goals = scored.goals.costs if scored.goals is not None else None
-        pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
         seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
         seen[order[: found.checked]] = True
-        unseen = ~seen[pool]
-        pool, pool_bound = pool[unseen], pool_bound[unseen]
-        by_bound = pool_bound.sort(stable=True).indices
-        walk = pool[by_bound], pool_bound[by_bound]
-        _walk(problem, scored, metric, top_k, *walk, found, deadline, POOL_BATCH, REACH_BATCH)
+
+        def by_bound() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
+            unseen = ~seen[pool]
+            pool, pool_bound = pool[unseen], pool_bound[unseen]
+            rising = pool_bound.sort(stable=True).indices
+            return pool[rising], pool_bound[rising], pool_bound[rising]
+
+        pool, pool_bound, _ = by_bound()
+        remake = by_bound if bounded_search else None
+        _walk(problem, scored, metric, top_k, pool, pool_bound, found, deadline, POOL_BATCH, REACH_BATCH, remake, kth)
     blocked, checked = found.blocked, found.checked
     timings["reach"] = time.perf_counter() - mark
+    if scored.bounds is not None:  # the poses scored on the way are the scoring's
+        lazily = scored.timings["score"] - timings["score"]
+        timings["score"] += lazily
+        timings["reach"] -= lazily
 
     mark = time.perf_counter()
     ranked = []
@@ -335,9 +420,12 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r], robot_q, clear_q)
         ranked.append(Ranked(p, r, robot_q, detail))
     timings["detail"] = time.perf_counter() - mark
+    mark = time.perf_counter()
+    available = scored.available(problem, deadline)
+    if scored.bounds is not None:
+        timings["available"] = time.perf_counter() - mark
     timings["total"] = sum(timings.values())
 
-    available = int(scored.metrics.available.sum())
     reason = None
     if not ranked:
         if available == 0:
@@ -360,11 +448,15 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
 def plan(
     problem: Problem, region: HandoverRegion, metric: str, top_k: int, deadline: float | None = None
 ) -> tuple[Search, Selection]:
-    """Score every candidate and select the best `top_k` by `metric` that the PR2 reaches, in full detail.
+    """Score the candidates and select the best `top_k` by `metric` that the PR2 reaches, in full detail: by the
+    bounded search where it applies (`service.core.bounds`: the same plans, fewer poses scored), else every one.
 
     `deadline` (a `time.perf_counter()` value) raises PlanningTimeoutError once passed, between batches of work.
     """
-    scored = search(problem, region, deadline)
+    if bounded.applies(problem, metric, problem.goals.shape[0] > 0):
+        scored = bounded_search(problem, region, metric, deadline)
+    else:
+        scored = search(problem, region, deadline)
     return scored, select(problem, scored, metric, top_k, deadline)
 
 

@@ -1,0 +1,186 @@
+"""The bounded search of the cost metrics: the handover poses that cannot hold a plan are never scored.
+
+A candidate's `expected` or `average` cost is a mean, over its configurations, of C(q) plus its grasp's goal
+term, so it is at least the least, over its grasps, of each one's least cost plus goal term
+(`metrics.least_contributions`). `kinematics.srs_bounds` bounds each (pose, grasp)'s least cost from below
+before any IK, and with it every candidate at a pose (`PoseBounds.pose`). The search scores the poses of least
+bound first (`bounded_search`); the selection (`service.core.planner.select`) asks for every pose whose bound
+is at most a score (`score_below`) before it ranks down to that score or bounds its pool by it, so the
+candidates it ranks, checks and bounds are those of the full search, in the same order: the same plans and
+counts, and the poses left unscored could have held none of them. Of those, only which candidates leave the
+person a configuration is reported (`available`): it is decided pose by pose without their costs, solving only
+the targets whose grasps could still make one of the pose's undecided candidates available.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from kinematics.srs_bounds import least_cost_bounds, solvable
+from service.core.costs import WeightedDistance
+from service.core.metrics import DTYPE, CandidateMetrics, GoalCosts, GraspStats, candidate_metrics, least_contributions
+from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, sum_person
+
+BOUNDED_METRICS = ("expected", "average")
+FIRST_SHARE = 1 / 16  # of the poses, by bound, scored before the selection asks for more
+FIRST_TARGETS = 4  # targets per undecided pose in `available`'s first round, twice as many each round after
+
+
+def applies(problem: Problem, metric: str, has_goals: bool) -> bool:
+    """Whether a plan by `metric` may use the bounded search: a cost metric (not feasibility, which counts every
+    configuration, nor the pooled average, whose bound needs the counts) of the weighted distance, without the
+    transfer (which needs every configuration)."""
+    transfer = has_goals and problem.transfer_weight > 0
+    return metric in BOUNDED_METRICS and isinstance(problem.cost, WeightedDistance) and not transfer
+
+
+@dataclass
+class PoseBounds:
+    """The bounded search's state: each pose's bound on the `metric` of any candidate there (`pose` [P], inf
+    where no target is within reach), each target's bound on its least cost (`least` [P, K], inf where it is
+    not within reach), and which poses are `scored` [P]."""
+
+    metric: str
+    pose: torch.Tensor
+    least: torch.Tensor
+    scored: torch.Tensor
+
+
+def _score(
+    problem: Problem,
+    poses: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    free: torch.Tensor,
+    goals: GoalCosts | None,
+    rows: torch.Tensor,
+    metrics: CandidateMetrics,
+    hand: GraspStats,
+    deadline: float | None,
+) -> None:
+    """Score poses `rows` into their rows of `metrics` and `hand` (each pose's sums are its own)."""
+    part = sum_person(problem, poses[rows], object_T_palm, deadline)
+    for name in ("count", "Z", "E", "S", "least", "shift"):
+        getattr(hand, name)[rows] = getattr(part, name)
+    scored = candidate_metrics(part, free, goals)
+    for name in CandidateMetrics.__dataclass_fields__:
+        getattr(metrics, name)[rows] = getattr(scored, name)
+
+
+def bounded_search(
+    problem: Problem,
+    poses: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    free: torch.Tensor,
+    goals: GoalCosts | None,
+    metric: str,
+    deadline: float | None = None,
+) -> tuple[CandidateMetrics, GraspStats, PoseBounds]:
+    """Metrics [P, R] and handover stats [P, K] of the poses of least bound (`FIRST_SHARE` of them), the other
+    rows empty (no configuration available, NaN costs, inf least costs), and the bounds to score more by."""
+    P, K, R = poses.shape[0], object_T_palm.shape[0], free.shape[1]
+    cost = problem.cost
+    assert isinstance(cost, WeightedDistance)
+    least = least_cost_bounds(
+        problem.person.arm,
+        shoulder_T(problem, poses),
+        object_T_palm,
+        (cost.rest, cost.weights, cost.scale),
+        IK_DTYPE,
+    )
+    least = torch.from_numpy(least).view(P, K)
+    zeros = torch.zeros(P, K, dtype=DTYPE)
+    bounds_only = GraspStats(zeros, zeros, zeros, zeros, least, torch.zeros(P, dtype=DTYPE))
+    pose_bound = least_contributions(bounds_only, goals, metric).amin(-1)
+    hand = GraspStats(*(torch.zeros(P, K, dtype=DTYPE) for _ in range(4)), torch.full((P, K), torch.inf, dtype=DTYPE),
+                      torch.zeros(P, dtype=DTYPE))  # fmt: skip
+    nan = torch.full((P, R), torch.nan, dtype=DTYPE)
+    metrics = CandidateMetrics(
+        feasibility=torch.zeros(P, R, dtype=DTYPE),
+        average=nan.clone(),
+        average_pooled=nan.clone(),
+        expected=nan.clone(),
+        expected_handover=nan.clone(),
+        expected_goal=nan,
+        available=torch.zeros(P, R, dtype=torch.bool),
+    )
+    bounds = PoseBounds(metric, pose_bound, least, torch.zeros(P, dtype=torch.bool))
+    first = pose_bound.sort(stable=True).indices[: max(math.ceil(P * FIRST_SHARE), 1)]
+    first = first[torch.isfinite(pose_bound[first])]
+    if first.numel():
+        _score(problem, poses, object_T_palm, free, goals, first, metrics, hand, deadline)
+        bounds.scored[first] = True
+    return metrics, hand, bounds
+
+
+def score_below(
+    problem: Problem,
+    poses: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    free: torch.Tensor,
+    goals: GoalCosts | None,
+    value: float,
+    metrics: CandidateMetrics,
+    hand: GraspStats,
+    bounds: PoseBounds,
+    deadline: float | None = None,
+) -> bool:
+    """Score every unscored pose whose bound is at most `value` (inf: every pose within reach); whether any
+    was."""
+    rows = (~bounds.scored & (bounds.pose <= value)).nonzero().squeeze(-1)
+    if not rows.numel():
+        return False
+    _score(problem, poses, object_T_palm, free, goals, rows, metrics, hand, deadline)
+    bounds.scored[rows] = True
+    return True
+
+
+def _words(mask: np.ndarray) -> np.ndarray:
+    """Rows of a bool matrix [n, R] as bit sets [n, W] of uint64 words (bit r of word r // 64)."""
+    packed = np.packbits(mask, axis=1, bitorder="little")
+    padded = np.zeros((mask.shape[0], -(-packed.shape[1] // 8) * 8), dtype=np.uint8)
+    padded[:, : packed.shape[1]] = packed
+    return padded.view(np.uint64)
+
+
+def available(
+    problem: Problem,
+    poses: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    free: torch.Tensor,
+    bounds: PoseBounds,
+    deadline: float | None = None,
+) -> int:
+    """How many candidates of the unscored poses leave the person a configuration (a grasp that their robot grasp
+    leaves free, `free` [K, R], with a solution), as the full search counts them. In rounds over all the poses at
+    once: each picks, per pose, its next targets within reach whose grasps would make some still undecided robot
+    grasp available (least bound first: the likeliest to have a solution), solves whether they have one, and
+    marks the robot grasps that they make available."""
+    rows = (~bounds.scored & torch.isfinite(bounds.pose)).nonzero().squeeze(-1)
+    if not rows.numel():
+        return 0
+    K, R = free.shape
+    grasp_words = _words(free.numpy())  # [K, W]
+    undecided = _words(np.ones((rows.shape[0], R), dtype=np.bool_))  # [U, W]
+    least = bounds.least[rows].numpy()
+    by_bound = np.argsort(least, axis=1, kind="stable")  # [U, K]: each pose's grasps, least bound first
+    grasp_words = grasp_words[by_bound]  # [U, K, W], in that order
+    untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1))
+    base_T_object = shoulder_T(problem, poses[rows])
+    take = FIRST_TARGETS
+    while True:
+        check_deadline(deadline, "counting the available candidates")
+        relevant = untried & (grasp_words & undecided[:, None]).any(-1)
+        if not relevant.any():
+            break
+        pose, rank = (relevant & (relevant.cumsum(1) <= take)).nonzero()
+        untried[pose, rank] = False
+        has = solvable(problem.person.arm, base_T_object, object_T_palm, problem.swivel_samples, IK_DTYPE,
+                       pose * K + by_bound[pose, rank])  # fmt: skip
+        np.bitwise_and.at(undecided, pose[has], ~grasp_words[pose[has], rank[has]])
+        take *= 2
+    decided = np.unpackbits(undecided.view(np.uint8), axis=1, bitorder="little")[:, :R]
+    return int(rows.shape[0] * R - decided.sum())
