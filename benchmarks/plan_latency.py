@@ -49,7 +49,8 @@ def measure(body: dict[str, Any], runs: int, warm_up: bool, threads: int | None)
         response = run_plan(request)
         seconds.append(time.perf_counter() - start)
         cpu.append(time.process_time() - start_cpu)
-        scoring.append(response.timings_s["score"])
+        # A bounded search counts the unscored poses' available candidates apart: that is scoring work too.
+        scoring.append(response.timings_s["score"] + response.timings_s.get("available", 0.0))
     assert response is not None and response.plans, response
     return {
         "threads": torch.get_num_threads(),

@@ -31,7 +31,7 @@ import torch
 
 from kinematics.compiled import kernel
 from kinematics.se3 import compose
-from kinematics.srs_ik import compact_rows, parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_ik import PART, compact_rows, parameters, run_parts, solutions_per_target, solve_part
 from kinematics.srs_kernel import NO_BEND_TEST, TINY, _elbow_circle, elbow_angle
 from kinematics.srs_sums import listed_hand_frames
 
@@ -167,5 +167,7 @@ def solvable(
         count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
         has[start + found[:count]] = valid[:count].any(axis=1)
 
-    run_parts(targets.shape[0], run)
+    # Parts of at most PART, at least four a thread: a few thousand targets would make one or two uneven parts.
+    part = max(min(PART, -(-targets.shape[0] // (4 * torch.get_num_threads()))), 1)
+    run_parts(targets.shape[0], run, part)
     return has

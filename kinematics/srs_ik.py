@@ -251,11 +251,12 @@ def _kernel_inputs(
     return parameters(geometry, base_R_wrist.dtype), rotations, centres
 
 
-def run_parts(B: int, run: Callable[[int, int], T]) -> list[T]:
-    """`run(start, stop)` for each part of `PART` targets of a batch of B, on torch's intra-op thread count of
-    threads (the kernels release the GIL), in order; the results do not depend on the split."""
-    starts = range(0, max(B, 1), PART)
-    stops = [min(start + PART, B) for start in starts]
+def run_parts(B: int, run: Callable[[int, int], T], part: int | None = None) -> list[T]:
+    """`run(start, stop)` for each part of `part` (`PART` by default) targets of a batch of B, on torch's intra-op
+    thread count of threads (the kernels release the GIL), in order; the results do not depend on the split."""
+    part = PART if part is None else part
+    starts = range(0, max(B, 1), part)
+    stops = [min(start + part, B) for start in starts]
     threads = min(torch.get_num_threads(), len(starts))
     if threads > 1:
         return list(_pool(threads).map(run, starts, stops))

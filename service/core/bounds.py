@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from kinematics.compiled import kernel
 from kinematics.srs_bounds import least_cost_bounds, solvable
 from service.core.costs import WeightedDistance
 from service.core.metrics import DTYPE, CandidateMetrics, GoalCosts, GraspStats, candidate_metrics, least_contributions
@@ -27,7 +28,7 @@ from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, 
 
 BOUNDED_METRICS = ("expected", "average")
 FIRST_SHARE = 1 / 16  # of the poses, by bound, scored before the selection asks for more
-FIRST_TARGETS = 4  # targets per undecided pose in `available`'s first round, twice as many each round after
+COVERING_ROUNDS = 5  # of `available`'s rounds, those that pick the fewest targets that could decide the rest
 
 
 def applies(problem: Problem, metric: str, has_goals: bool) -> bool:
@@ -146,6 +147,30 @@ def _words(mask: np.ndarray) -> np.ndarray:
     return padded.view(np.uint64)
 
 
+@kernel()
+def _covering(by_bound, untried, grasp_words, undecided, picked):  # fmt: skip
+    """Per pose u, down its grasps `by_bound` [U, K]: picked[u, rank] where the target is `untried` [U, K] and
+    its grasp (`grasp_words` [K, W]) frees some robot grasp still `undecided` [U, W] that no target picked
+    before it frees: the fewest targets, least bound first, that could decide them all."""
+    U, K = by_bound.shape
+    W = undecided.shape[1]
+    open_ = np.empty(W, dtype=np.uint64)
+    for u in range(U):
+        for w in range(W):
+            open_[w] = undecided[u, w]
+        for rank in range(K):
+            if not untried[u, rank]:
+                continue
+            k = by_bound[u, rank]
+            frees = False
+            for w in range(W):
+                frees = frees or (grasp_words[k, w] & open_[w]) != 0
+            if frees:
+                picked[u, rank] = True
+                for w in range(W):
+                    open_[w] &= ~grasp_words[k, w]
+
+
 def available(
     problem: Problem,
     poses: torch.Tensor,
@@ -156,9 +181,11 @@ def available(
 ) -> int:
     """How many candidates of the unscored poses leave the person a configuration (a grasp that their robot grasp
     leaves free, `free` [K, R], with a solution), as the full search counts them. In rounds over all the poses at
-    once: each picks, per pose, its next targets within reach whose grasps would make some still undecided robot
-    grasp available (least bound first: the likeliest to have a solution), solves whether they have one, and
-    marks the robot grasps that they make available."""
+    once, each solving whether the targets it picks have a solution and marking the robot grasps that those make
+    available. The first picks per pose the fewest targets within reach that could decide every robot grasp
+    (`_covering`, least bound first: the likeliest to have a solution); each after it, every target within reach
+    whose grasp would make some robot grasp still undecided available (a robot grasp with none has to be shown
+    so target by target)."""
     rows = (~bounds.scored & torch.isfinite(bounds.pose)).nonzero().squeeze(-1)
     if not rows.numel():
         return 0
@@ -167,20 +194,24 @@ def available(
     undecided = _words(np.ones((rows.shape[0], R), dtype=np.bool_))  # [U, W]
     least = bounds.least[rows].numpy()
     by_bound = np.argsort(least, axis=1, kind="stable")  # [U, K]: each pose's grasps, least bound first
-    grasp_words = grasp_words[by_bound]  # [U, K, W], in that order
     untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1))
     base_T_object = shoulder_T(problem, poses[rows])
-    take = FIRST_TARGETS
+    rounds = 0
     while True:
         check_deadline(deadline, "counting the available candidates")
-        relevant = untried & (grasp_words & undecided[:, None]).any(-1)
-        if not relevant.any():
+        if rounds < COVERING_ROUNDS:
+            picked = np.zeros_like(untried)
+            _covering(by_bound, untried, grasp_words, undecided, picked)
+        else:
+            picked = untried & (grasp_words[by_bound] & undecided[:, None]).any(-1)
+        if not picked.any():
             break
-        pose, rank = (relevant & (relevant.cumsum(1) <= take)).nonzero()
+        pose, rank = picked.nonzero()
+        grasp = by_bound[pose, rank]
         untried[pose, rank] = False
         has = solvable(problem.person.arm, base_T_object, object_T_palm, problem.swivel_samples, IK_DTYPE,
-                       pose * K + by_bound[pose, rank])  # fmt: skip
-        np.bitwise_and.at(undecided, pose[has], ~grasp_words[pose[has], rank[has]])
-        take *= 2
+                       pose * K + grasp)  # fmt: skip
+        np.bitwise_and.at(undecided, pose[has], ~grasp_words[grasp[has]])
+        rounds += 1
     decided = np.unpackbits(undecided.view(np.uint8), axis=1, bitorder="little")[:, :R]
     return int(rows.shape[0] * R - decided.sum())
