@@ -24,6 +24,7 @@ lowered by `MARGIN` (cost units) for the IK's rounding of its frames and its cla
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -97,9 +98,7 @@ def _terms(arm: HumanArm, cost: tuple[torch.Tensor, torch.Tensor, float]) -> tup
     signs = arm.geometry.signs
     first, second = signs[0] * float(rest[0]), signs[1] * float(rest[1])
     # Ry(first) Rx(second) (0, 0, -1)
-    direction = np.array(
-        [-math.sin(first) * math.cos(second), math.sin(second), -math.cos(first) * math.cos(second)]
-    )
+    direction = np.array([-math.sin(first) * math.cos(second), math.sin(second), -math.cos(first) * math.cos(second)])
     straight = float(rest[5]) == 0.0 and float(rest[6]) == 0.0
     terms = np.array(
         [
@@ -131,13 +130,13 @@ def least_cost_bounds(
     `cost` is (rest [7], weights [7], scale)."""
     params = parameters(arm.geometry, dtype)
     object_T_hand = compose(object_T_palm.to(torch.float64), arm.palm_T_hand(torch.float64))
-    base_T_object, object_T_hand = (t.detach().to(torch.float64).contiguous().numpy() for t in (base_T_object, object_T_hand))
+    frames = [t.detach().to(torch.float64).contiguous().numpy() for t in (base_T_object, object_T_hand)]
     direction, terms = _terms(arm, cost)
-    total = base_T_object.shape[0] * object_T_hand.shape[0]
+    total = frames[0].shape[0] * frames[1].shape[0]
     out = np.empty(total)
 
     def run(start: int, stop: int) -> None:
-        bound_range(base_T_object, object_T_hand, start, stop, params.lengths, params.limits, params.bend,
+        bound_range(*frames, start, stop, params.lengths, params.limits, params.bend,
                     params.eps, direction, terms, out[start:stop])  # fmt: skip
 
     run_parts(total, run)
@@ -151,23 +150,27 @@ def solvable(
     swivel_samples: int,
     dtype: torch.dtype,
     targets: np.ndarray,
-) -> np.ndarray:
+    cancelled: Callable[[], bool] | None = None,
+) -> np.ndarray | None:
     """[M] bool: whether each of the targets `targets` [M] (p * K + k, as in `least_cost_bounds`) has a valid
-    solution, as `kinematics.srs_sums.target_sums` solves it (the same closed form on the same hand frames)."""
+    solution, as `kinematics.srs_sums.target_sums` solves it (the same closed form on the same hand frames).
+    `cancelled` is asked before each part: once it answers True the rest are left, and this returns None."""
     params = parameters(arm.geometry, dtype)
     arrays = _arrays(arm, base_T_object, object_T_palm)
     N, numpy_dtype = solutions_per_target(arm.geometry, swivel_samples), torch.empty(0, dtype=dtype).numpy().dtype
     has = np.zeros(targets.shape[0], dtype=np.bool_)
 
-    def run(start: int, stop: int) -> None:
+    def run(start: int, stop: int) -> bool:
+        if cancelled is not None and cancelled():
+            return False
         size = stop - start
         R, p = np.empty((size, 3, 3), numpy_dtype), np.empty((size, 3), numpy_dtype)
         listed_hand_frames(*arrays, targets[start:stop], R, p)
         found, q, valid, swivel, step = compact_rows(size, N, numpy_dtype)
         count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
         has[start + found[:count]] = valid[:count].any(axis=1)
+        return True
 
     # Parts of at most PART, at least four a thread: a few thousand targets would make one or two uneven parts.
     part = max(min(PART, -(-targets.shape[0] // (4 * torch.get_num_threads()))), 1)
-    run_parts(targets.shape[0], run, part)
-    return has
+    return has if all(run_parts(targets.shape[0], run, part)) else None

@@ -15,6 +15,7 @@ the targets whose grasps could still make one of the pose's undecided candidates
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,19 +86,21 @@ def bounded_search(
     P, K, R = poses.shape[0], object_T_palm.shape[0], free.shape[1]
     cost = problem.cost
     assert isinstance(cost, WeightedDistance)
-    least = least_cost_bounds(
-        problem.person.arm,
-        shoulder_T(problem, poses),
-        object_T_palm,
-        (cost.rest, cost.weights, cost.scale),
-        IK_DTYPE,
-    )
-    least = torch.from_numpy(least).view(P, K)
+    arm = problem.person.arm
+    terms = (cost.rest, cost.weights, cost.scale)
+    least = torch.from_numpy(least_cost_bounds(arm, shoulder_T(problem, poses), object_T_palm, terms, IK_DTYPE))
+    least = least.view(P, K)
     zeros = torch.zeros(P, K, dtype=DTYPE)
     bounds_only = GraspStats(zeros, zeros, zeros, zeros, least, torch.zeros(P, dtype=DTYPE))
     pose_bound = least_contributions(bounds_only, goals, metric).amin(-1)
-    hand = GraspStats(*(torch.zeros(P, K, dtype=DTYPE) for _ in range(4)), torch.full((P, K), torch.inf, dtype=DTYPE),
-                      torch.zeros(P, dtype=DTYPE))  # fmt: skip
+    hand = GraspStats(
+        count=torch.zeros(P, K, dtype=DTYPE),
+        Z=torch.zeros(P, K, dtype=DTYPE),
+        E=torch.zeros(P, K, dtype=DTYPE),
+        S=torch.zeros(P, K, dtype=DTYPE),
+        least=torch.full((P, K), torch.inf, dtype=DTYPE),
+        shift=torch.zeros(P, dtype=DTYPE),
+    )
     nan = torch.full((P, R), torch.nan, dtype=DTYPE)
     metrics = CandidateMetrics(
         feasibility=torch.zeros(P, R, dtype=DTYPE),
@@ -131,7 +134,7 @@ def score_below(
 ) -> bool:
     """Score every unscored pose whose bound is at most `value` (inf: every pose within reach); whether any
     was."""
-    rows = (~bounds.scored & (bounds.pose <= value)).nonzero().squeeze(-1)
+    rows = (~bounds.scored & torch.isfinite(bounds.pose) & (bounds.pose <= value)).nonzero().squeeze(-1)
     if not rows.numel():
         return False
     _score(problem, poses, object_T_palm, free, goals, rows, metrics, hand, deadline)
@@ -193,7 +196,7 @@ def available(
     grasp_words = _words(free.numpy())  # [K, W]
     undecided = _words(np.ones((rows.shape[0], R), dtype=np.bool_))  # [U, W]
     least = bounds.least[rows].numpy()
-    by_bound = np.argsort(least, axis=1, kind="stable")  # [U, K]: each pose's grasps, least bound first
+    by_bound = np.argsort(least, axis=1, kind="stable").astype(np.int32)  # [U, K]: least bound first
     untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1))
     base_T_object = shoulder_T(problem, poses[rows])
     rounds = 0
@@ -210,7 +213,10 @@ def available(
         grasp = by_bound[pose, rank]
         untried[pose, rank] = False
         has = solvable(problem.person.arm, base_T_object, object_T_palm, problem.swivel_samples, IK_DTYPE,
-                       pose * K + grasp)  # fmt: skip
+                       pose * K + grasp, lambda: deadline is not None and time.perf_counter() > deadline)  # fmt: skip
+        if has is None:  # stopped: the deadline has passed
+            check_deadline(deadline, "counting the available candidates")
+        assert has is not None
         np.bitwise_and.at(undecided, pose[has], ~grasp_words[grasp[has]])
         rounds += 1
     decided = np.unpackbits(undecided.view(np.uint8), axis=1, bitorder="little")[:, :R]

@@ -376,16 +376,17 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
     order = ranking(scored.metrics, metric)
     found = _Found()
     bounded_search = scored.bounds is not None
+    remake: Remake | None
     if metric == "feasibility" and problem.body_clearance is not None:
         bound = -scored.metrics.feasibility.flatten()[order]
         _walk(problem, scored, metric, top_k, order, bound, found, deadline, REACH_BATCH, top_k)
     else:
 
-        def ranked() -> tuple[torch.Tensor, None, torch.Tensor]:
+        def by_score() -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
             order = ranking(scored.metrics, metric)
             return order, None, getattr(scored.metrics, metric).flatten()[order]
 
-        remake = ranked if bounded_search else None
+        remake = by_score if bounded_search else None
         order = _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k, remake)
     if metric != "feasibility" and problem.body_clearance is not None and found.count >= top_k:
         kth = found.kth(top_k)
@@ -393,7 +394,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
         seen[order[: found.checked]] = True
 
-        def by_bound() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        def by_bound() -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
             pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
             unseen = ~seen[pool]
             pool, pool_bound = pool[unseen], pool_bound[unseen]
@@ -401,6 +402,7 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
             return pool[rising], pool_bound[rising], pool_bound[rising]
 
         pool, pool_bound, _ = by_bound()
+        assert pool_bound is not None
         remake = by_bound if bounded_search else None
         _walk(problem, scored, metric, top_k, pool, pool_bound, found, deadline, POOL_BATCH, REACH_BATCH, remake, kth)
     blocked, checked = found.blocked, found.checked

@@ -33,6 +33,9 @@ IK_BATCH_BYTES = 200  # per human IK solution of one batch: the closed form, its
 GOAL_SOLUTION_BYTES = 40  # per goal IK solution, kept for the whole request (q, valid, cost)
 POSE_GRASP_BYTES = 48  # per (handover pose, human grasp): the reduced sums
 SHIFT_BYTES = 16  # per (handover pose, human grasp) summed straight from the IK: moving the sums to one shift
+# per (handover pose, human grasp) of a search summed straight from the IK, which may be bounded
+# (`service.core.bounds`): the least-cost bounds, and the unscored poses' existence rounds (their order, masks)
+BOUND_BYTES = 48
 # per human IK solution of one batch of candidates re-scored under the body checks (the person's IK at their poses,
 # copied per candidate, the arm's capsules, the float64 reductions): measured 240-300 (mug, top 50 by average cost)
 MASK_BATCH_BYTES = 400
@@ -123,6 +126,7 @@ def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
     chunk = per_chunk(one_pose)
     batch = max(0 if size.summed else min(P, chunk), min(G, chunk), 1) * one_pose
     sums = (POSE_GRASP_BYTES + (SHIFT_BYTES if size.summed else 0)) * P * K
+    bounded = BOUND_BYTES if size.summed else 0
     if G:
         batch = max(batch, min(K, per_chunk(G * N)) * G * N)  # the goals' costs, in chunks of grasps
     rows = size.listed_configurations or one_pose
@@ -132,11 +136,11 @@ def memory_terms(size: SearchSize) -> list[tuple[str, int]]:
     phases = [
         ("grasp conflicts", GRASP_PAIR_BYTES * K * R),
         ("human IK batches", IK_BATCH_BYTES * batch + sums),
-        ("candidates", CANDIDATE_BYTES * size.candidates + POSE_GRASP_BYTES * P * K),
+        ("candidates", CANDIDATE_BYTES * size.candidates + (POSE_GRASP_BYTES + bounded) * P * K),
         (
             "candidates re-scored under the body checks",
             CANDIDATE_BYTES * size.candidates
-            + POSE_GRASP_BYTES * P * K
+            + (POSE_GRASP_BYTES + bounded) * P * K
             + (MASK_BATCH_BYTES * max(min(size.candidates, chunk), 1) * one_pose if size.body_checks else 0),
         ),
         ("plan details" if not size.listed_configurations else "listed configurations", detail),

@@ -55,7 +55,9 @@ def scene(body):
 def bound_of(problem, poses, object_T_palm):
     cost = problem.cost
     arm = problem.person.arm
-    least = least_cost_bounds(arm, shoulder_T(problem, poses), object_T_palm, (cost.rest, cost.weights, cost.scale), IK_DTYPE)
+    least = least_cost_bounds(
+        arm, shoulder_T(problem, poses), object_T_palm, (cost.rest, cost.weights, cost.scale), IK_DTYPE
+    )
     return torch.from_numpy(least).view(poses.shape[0], object_T_palm.shape[0])
 
 
@@ -106,7 +108,7 @@ def test_existence_agrees_with_the_sums(body):
 
 
 def test_a_poses_metrics_are_the_same_bits_scored_alone_or_with_others():
-    request, problem, grasps, poses = scene(REQUESTS[0])
+    _, problem, grasps, poses = scene(REQUESTS[0])
     goals = solve_goals(problem, grasps.human)
     hand = sum_person(problem, poses, grasps.human.object_T_grasp)
     whole = candidate_metrics(hand, grasps.free, goals.costs)
@@ -117,7 +119,9 @@ def test_a_poses_metrics_are_the_same_bits_scored_alone_or_with_others():
         goals.costs,
     )
     for field in dataclasses.fields(whole):
-        assert torch.equal(getattr(part, field.name).nan_to_num(-1.0), getattr(whole, field.name)[rows].nan_to_num(-1.0))
+        assert torch.equal(
+            getattr(part, field.name).nan_to_num(-1.0), getattr(whole, field.name)[rows].nan_to_num(-1.0)
+        )
 
 
 def ranked(selection, metric):
@@ -139,9 +143,9 @@ def test_a_bounded_plan_is_the_full_searchs_plan(body):
     assert ranked(got, request.metric) == ranked(want, request.metric) and len(want.ranked) > 0
     assert (got.available, got.checked, got.reason) == (want.available, want.checked, want.reason)
     keep = {"timings_s"}
-    assert plan_response(problem, scored, got).model_dump(exclude=keep) == plan_response(problem, full, want).model_dump(
-        exclude=keep
-    )
+    assert plan_response(problem, scored, got).model_dump(exclude=keep) == plan_response(
+        problem, full, want
+    ).model_dump(exclude=keep)
     rows = scored.bounds.scored
     for field in dataclasses.fields(full.metrics):  # what was scored is the full search's, to the bit
         assert torch.equal(getattr(scored.metrics, field.name)[rows].nan_to_num(-1.0),
@@ -169,3 +173,14 @@ def test_a_bounded_search_selects_by_its_own_metric_only():
     scored = planner.bounded_search(problem, region(request.region), "expected")
     with pytest.raises(ValueError, match="bounded for 'expected', not 'average'"):
         planner.select(problem, scored, "average", 5)
+
+
+def test_the_existence_test_stops_once_cancelled():
+    _, problem, grasps, poses = scene(REQUESTS[0])
+    targets = torch.isfinite(bound_of(problem, poses, grasps.human.object_T_grasp)).flatten().nonzero()[:, 0].numpy()
+    arm, samples, palms = problem.person.arm, problem.swivel_samples, grasps.human.object_T_grasp
+    asked = []
+    has = solvable(arm, shoulder_T(problem, poses), palms, samples, IK_DTYPE, targets, lambda: bool(asked.append(1)))
+    assert has is not None and has.any()
+    assert solvable(arm, shoulder_T(problem, poses), palms, samples, IK_DTYPE, targets, lambda: True) is None
+    assert len(asked) >= 4  # asked before each part

@@ -425,10 +425,12 @@ def counter(http: httpx.Client, name: str, **labels: str) -> float:
 
 
 def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait():
-    # About 5.5 s alone on one thread (2026-12-20; 699 M solutions, admitted by the raised limit): a plan that kept
-    # running after its client left would hold the next one up for seconds, far past the 1.5 s allowed below.
-    slow = {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 64}, "top_k": 5}
-    settings = Settings(compute={"workers": 1, "torch_threads": 1}, limits={"max_ik_solutions": 1_000_000_000})
+    # About 7 s alone on one thread (2026-12-20, the bounded search; 1.4 billion solutions in the full search,
+    # admitted by the raised limits): a plan that kept running after its client left would hold the next one up
+    # for seconds, far past the 1.5 s allowed below.
+    slow = {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 128}, "top_k": 5}
+    limits = {"max_human_ik_targets": 3_000_000, "max_ik_solutions": 2_000_000_000}
+    settings = Settings(compute={"workers": 1, "torch_threads": 1}, limits=limits)
     with LiveServer(settings) as live, httpx.Client(base_url=live.url, timeout=60) as http:
         start = time.perf_counter()
         assert http.post("/v1/plan", json=TINY_PLAN).status_code == 200

@@ -1,12 +1,13 @@
 """Deadlines in every phase: a request whose budget runs out stops between chunks of goal IK, scoring, the PR2's
-reach or the plans' detail, within about a second of its deadline (one chunk of work; measured ~0.1-0.3 s)."""
+reach, the bounded search's count of available candidates or the plans' detail, within about a second of its
+deadline (one chunk of work; measured ~0.1-0.3 s)."""
 
 import time
 
 import pytest
 import torch
 
-from service.core import planner
+from service.core import bounds, planner
 from service.core.errors import PlanningTimeoutError
 from service.runtime.planning import run_evaluate, run_plan
 from service.runtime.problems import build_problem, region
@@ -46,9 +47,26 @@ def test_an_evaluation_stops_in_its_goal_ik():
 
 def test_scoring_stops_between_chunks():
     # ~5.5 s of scoring on one thread (2026-12-20; 64 swivel samples on the default grid took 0.41 s, which a faster
-    # machine finished within the 0.3 s budget): 699 M solutions in some 1,300 chunks of a few milliseconds.
-    request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 64})
+    # machine finished within the 0.3 s budget): 699 M solutions in some 1,300 chunks of a few milliseconds. By
+    # feasibility, which scores every pose (the cost metrics' bounded search scores a few, `test_bounds.py`).
+    request = PlanRequest(
+        object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 64}, metric="feasibility"
+    )
     assert overshoot(lambda deadline: run_plan(request, deadline), 0.3, "scoring candidates") < OVERSHOOT_S
+
+
+def test_the_bounded_searchs_count_of_available_candidates_stops_between_parts():
+    # ~2 s of existence tests on one thread (2026-12-20): the poses the bounded search left unscored, 4,000 of them.
+    request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 128})
+    problem = build_problem(request)
+    scored = planner.bounded_search(problem, region(request.region), "expected")
+    assert scored.bounds is not None
+    grasps, pose_bounds = scored.grasps, scored.bounds
+
+    def count(deadline):
+        return bounds.available(problem, scored.poses, grasps.human.object_T_grasp, grasps.free, pose_bounds, deadline)
+
+    assert overshoot(count, 0.2, "counting the available candidates") < OVERSHOOT_S
 
 
 def test_the_reach_stops_between_batches():
