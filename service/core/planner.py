@@ -280,7 +280,7 @@ class _Found:
         return torch.cat(self.indices)[order], torch.cat(self.q)[order], clear
 
 
-Remake = Callable[[], tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]]
+Remake = Callable[[], tuple[torch.Tensor, torch.Tensor | None]]
 
 
 def _walk(
@@ -303,23 +303,22 @@ def _walk(
     candidate re-scored without the person's configurations near the PR2 (`group_size` at a time, best first; a
     candidate left with none drops out). Returns the order walked.
 
-    In a bounded search `remake` makes (order, bound, values) anew, `values` [len(order)] rising along the order
-    (the scores of a ranking, the bounds of a pool), which take in every candidate valued below `cap`. Before
-    each batch, every pose that may hold a candidate valued at most the one after the batch (`cap` where there
-    is none) is scored, and the order made anew if any was: a new candidate is valued above that one, so what
-    was walked stays as it was, and so does the batch and the one after it."""
+    In a bounded search `remake` makes (order, bound) anew: a ranking by score (bound None) or a pool by bound,
+    which take in every candidate valued below `cap`. Before each batch, every pose that may hold a candidate
+    valued at most the one after the batch (`cap` where there is none) is scored, and the order made anew if any
+    was: a new candidate is valued above that one, so what was walked stays as it was, and so does the batch and
+    the one after it."""
     grasps, poses = scored.grasps, scored.poses
     R = len(grasps.robot)
     sign = -1.0 if metric == "feasibility" else 1.0
     score = getattr(scored.metrics, metric).flatten()
-    values = remake()[2] if remake is not None else None
     start, size = 0, REACH_BATCH
     while True:
-        if remake is not None and values is not None:
+        if remake is not None:
             after = start + size
-            last = min(float(values[after]), cap) if after < order.shape[0] else cap
-            if scored.score_below(problem, last, deadline):
-                order, bound, values = remake()
+            value = (bound[after] if bound is not None else score[order[after]]) if after < order.shape[0] else cap
+            if scored.score_below(problem, min(float(value), cap), deadline):
+                order, bound = remake()
                 continue
         if start >= order.shape[0]:
             break
@@ -382,9 +381,8 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         _walk(problem, scored, metric, top_k, order, bound, found, deadline, REACH_BATCH, top_k)
     else:
 
-        def by_score() -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
-            order = ranking(scored.metrics, metric)
-            return order, None, getattr(scored.metrics, metric).flatten()[order]
+        def by_score() -> tuple[torch.Tensor, torch.Tensor | None]:
+            return ranking(scored.metrics, metric), None
 
         remake = by_score if bounded_search else None
         order = _walk(problem, scored, metric, top_k, order, None, found, deadline, REACH_BATCH, top_k, remake)
@@ -394,15 +392,14 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         seen = torch.zeros(poses.shape[0] * R, dtype=torch.bool)
         seen[order[: found.checked]] = True
 
-        def by_bound() -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+        def by_bound() -> tuple[torch.Tensor, torch.Tensor | None]:
             pool, pool_bound = cost_bounds(scored.hand, grasps.free, goals, metric, kth)
             unseen = ~seen[pool]
             pool, pool_bound = pool[unseen], pool_bound[unseen]
             rising = pool_bound.sort(stable=True).indices
-            return pool[rising], pool_bound[rising], pool_bound[rising]
+            return pool[rising], pool_bound[rising]
 
-        pool, pool_bound, _ = by_bound()
-        assert pool_bound is not None
+        pool, pool_bound = by_bound()
         remake = by_bound if bounded_search else None
         _walk(problem, scored, metric, top_k, pool, pool_bound, found, deadline, POOL_BATCH, REACH_BATCH, remake, kth)
     blocked, checked = found.blocked, found.checked
