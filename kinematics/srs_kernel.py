@@ -28,10 +28,6 @@ ARGUMENTS = 7  # atan2 evaluations per solution: four for the shoulder's Euler a
 LOCK_TOTAL, LOCK_DIFFERENCE = 1, 2  # `shoulder_arguments`: which Euler sum to keep at the gimbal lock
 LIVE, FEASIBLE = 1, 2  # `_samples`' flags of a solution (its branch pair has a feasible arc; its own arc is
 # feasible), beside 4 x its shoulder's lock in one code
-# The rotation entries (row, column) that `shoulder_arguments` and `wrist_arguments` read: the only ones
-# `_samples` makes at each swivel sample.
-SHOULDER_ENTRIES = np.array([(0, 0), (0, 1), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1)])
-WRIST_ENTRIES = np.array([(0, 1), (1, 1), (2, 0), (2, 1), (2, 2)])
 
 
 class Parameters(NamedTuple):
@@ -312,16 +308,15 @@ def _wrist_feasible_somewhere(cuts, n, sinusoids, tables):  # fmt: skip
 
 
 @kernel(inline=True)
-def _at_swivel(coefficients, group, entries, sin_psi, cos_psi, out):
-    """The `entries` [., 2] (row, column) of a group's rotation A sin psi + B cos psi + C at one swivel angle,
-    into out [3, 3] (the others are left as they are)."""
-    for e in range(entries.shape[0]):
-        row, col = entries[e, 0], entries[e, 1]
-        out[row, col] = (
-            coefficients[group, row, col, 0] * sin_psi
-            + coefficients[group, row, col, 1] * cos_psi
-            + coefficients[group, row, col, 2]
-        )
+def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
+    """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
+    for row in range(3):
+        for col in range(3):
+            out[row, col] = (
+                coefficients[group, row, col, 0] * sin_psi
+                + coefficients[group, row, col, 1] * cos_psi
+                + coefficients[group, row, col, 2]
+            )
 
 
 @kernel(inline=True)
@@ -522,9 +517,9 @@ def _samples(roots, has_roots, sinusoids, coefficients, samples, branches, table
                 turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
                 sin_turn, cos_turn = math.sin(turn), math.cos(turn)
                 turning = segment if 0.0 <= fraction <= 1.0 else -1
-            _at_swivel(coefficients, 0, SHOULDER_ENTRIES, sin_psi, cos_psi, rotation)
+            _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
             lock = shoulder_arguments(rotation, y[n], x[n])
-            _at_swivel(coefficients, 1, WRIST_ENTRIES, sin_psi, cos_psi, rotation)
+            _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
             wrist_arguments(rotation, y[n], x[n])
             code[n] = LIVE + (FEASIBLE if feasible[segment] else 0) + 4 * lock
     return True
