@@ -33,7 +33,7 @@ import torch
 from kinematics.compiled import kernel
 from kinematics.se3 import compose
 from kinematics.srs_ik import PART, compact_rows, parameters, run_parts, solutions_per_target, solve_part
-from kinematics.srs_kernel import NO_BEND_TEST, TINY, _elbow_circle, elbow_angle
+from kinematics.srs_kernel import reach_geometry
 from kinematics.srs_sums import listed_hand_frames
 
 if TYPE_CHECKING:
@@ -53,31 +53,18 @@ def bound_range(base_T_object, object_T_hand, start, stop, lengths, limits, bend
     weight (min(w6, w7), or 0 where the wrist does not rest straight), scale, margin), rest_direction [3] the
     upper arm's at rest."""
     K = object_T_hand.shape[0]
-    upper, fore = lengths[0], lengths[1]
+    upper = lengths[0]
     rest_elbow, w_elbow, w_shoulder, w_wrist, scale, margin = terms[0], terms[1], terms[2], terms[3], terms[4], terms[5]
-    slack = 1e3 * eps * (upper + fore) ** 2 + SLACK
-    tolerance = 10.0 * math.pi * eps + SLACK
     for b in range(start, stop):
         T, H = base_T_object[b // K], object_T_hand[b % K]
         p0 = T[0, 0] * H[0, 3] + T[0, 1] * H[1, 3] + T[0, 2] * H[2, 3] + T[0, 3]
         p1 = T[1, 0] * H[0, 3] + T[1, 1] * H[1, 3] + T[1, 2] * H[2, 3] + T[1, 3]
         p2 = T[2, 0] * H[0, 3] + T[2, 1] * H[1, 3] + T[2, 2] * H[2, 3] + T[2, 3]
-        distance_sq = p0 * p0 + p1 * p1 + p2 * p2
-        if (upper + fore) ** 2 - distance_sq < -slack or distance_sq - (upper - fore) ** 2 < -slack:
-            out[b - start] = math.inf
-            continue
-        elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
-        if not limits[3, 0] - tolerance <= elbow <= limits[3, 1] + tolerance:
-            out[b - start] = math.inf
-            continue
-        d = max(math.sqrt(distance_sq), TINY)
-        h, r = _elbow_circle(d, upper, fore)
         z0 = T[0, 0] * H[0, 2] + T[0, 1] * H[1, 2] + T[0, 2] * H[2, 2]
         z1 = T[1, 0] * H[0, 2] + T[1, 1] * H[1, 2] + T[1, 2] * H[2, 2]
         z2 = T[2, 0] * H[0, 2] + T[2, 1] * H[1, 2] + T[2, 2] * H[2, 2]
-        along = -(z0 * p0 + z1 * p1 + z2 * p2) / d  # the hand's direction on the shoulder-wrist line
-        closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
-        if bend != NO_BEND_TEST and closest < bend - 1e3 * eps - SLACK:
+        passes, elbow, d, h, r, closest = reach_geometry(z0, z1, z2, p0, p1, p2, lengths, limits, bend, eps, SLACK)
+        if not passes:
             out[b - start] = math.inf
             continue
         cos_alpha, sin_alpha = min(max(h / upper, -1.0), 1.0), min(r / upper, 1.0)

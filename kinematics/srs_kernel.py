@@ -122,6 +122,29 @@ def _elbow_circle(d: float, upper: float, fore: float) -> tuple[float, float]:
     return h, math.sqrt(max(upper**2 - h * h, 0.0))
 
 
+@kernel(inline=True)
+def reach_geometry(z0, z1, z2, p0, p1, p2, lengths, limits, bend, eps, slack):  # fmt: skip
+    """`within_reach`'s two tests of a wrist frame (the hand's z axis z, its centre p), each tolerance widened by
+    `slack` (squared metres, radians, cosine), and what they measure: (whether it passes, the elbow angle (not
+    clamped), the shoulder-wrist distance d, the elbow circle's h and r, the closest approach of the forearm to
+    the hand's direction over the swivel circle); the last four are 0 where the distance or elbow test fails."""
+    upper, fore = lengths[0], lengths[1]
+    distance_sq = p0 * p0 + p1 * p1 + p2 * p2
+    reach_slack = 1e3 * eps * (upper + fore) ** 2 + slack
+    if (upper + fore) ** 2 - distance_sq < -reach_slack or distance_sq - (upper - fore) ** 2 < -reach_slack:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
+    tolerance = 10.0 * math.pi * eps + slack
+    if not limits[3, 0] - tolerance <= elbow <= limits[3, 1] + tolerance:
+        return False, elbow, 0.0, 0.0, 0.0, 0.0
+    d = max(math.sqrt(distance_sq), TINY)
+    h, r = _elbow_circle(d, upper, fore)
+    along = -(z0 * p0 + z1 * p1 + z2 * p2) / d  # g.u, g = -z the hand's direction
+    closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
+    passes = bend == NO_BEND_TEST or closest >= bend - 1e3 * eps - slack
+    return passes, elbow, d, h, r, closest
+
+
 @kernel()
 def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.ndarray, bend: float, eps: float):
     """Two necessary tests of a wrist frame (rotation R [3, 3], centre p [3]): the elbow can make the
@@ -129,20 +152,8 @@ def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.n
     direction as the wrist's flexion and deviation allow: with R47 = Rz(a) Rx(b) Ry(c), the cosine between the
     forearm and the hand (their -z axes) is cos(b) cos(c) >= `bend`, and over every swivel angle the largest
     dot product of the forearm with the hand's direction g is ((d - h) g.u + r |g x u|) / fore. Targets that
-    fail either have no solution."""
-    upper, fore = lengths[0], lengths[1]
-    distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
-    elbow, reachable = elbow_angle(distance_sq, upper, fore, eps)
-    tolerance = 10.0 * math.pi * eps
-    if not (reachable and limits[3, 0] - tolerance <= elbow <= limits[3, 1] + tolerance):
-        return False
-    if bend == NO_BEND_TEST:
-        return True
-    d = max(math.sqrt(distance_sq), TINY)
-    h, r = _elbow_circle(d, upper, fore)
-    along = -(R[0, 2] * p[0] + R[1, 2] * p[1] + R[2, 2] * p[2]) / d  # g.u
-    closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
-    return closest >= bend - 1e3 * eps
+    fail either have no solution (`reach_geometry` without slack)."""
+    return reach_geometry(R[0, 2], R[1, 2], R[2, 2], p[0], p[1], p[2], lengths, limits, bend, eps, 0.0)[0]
 
 
 @kernel(inline=True)
