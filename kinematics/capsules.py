@@ -13,7 +13,6 @@ import torch
 from capsules import distance
 from capsules.shapes import bounding_capsules, without_contained
 from kinematics.capsule_bounds import sphere_bounds
-from kinematics.chain import SerialArm
 from kinematics.human import HumanArm
 from kinematics.urdf import LinkGeometry, rpy_matrix
 
@@ -89,13 +88,6 @@ def gaps(
     and [B, 3] with [B]."""
     (start1, end1), (start2, end2) = first_segments, second_segments
     return distance.pairwise(start1, end1, first_radius, start2, end2, second_radius, torch)
-
-
-def link_frames(arm: SerialArm, q: torch.Tensor) -> dict[str, torch.Tensor]:
-    """Every link's pose [..., 4, 4] in the arm's root for configurations q [..., dof] (forward kinematics)."""
-    flat = q.reshape(-1, arm.dof)
-    frames = arm.chain(q.dtype).forward_kinematics(flat, end_only=False)
-    return {name: frame.get_matrix().reshape(*q.shape[:-1], 4, 4) for name, frame in frames.items()}
 
 
 def body_frames(arm: HumanArm) -> dict[str, torch.Tensor]:

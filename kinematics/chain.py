@@ -1,15 +1,56 @@
-"""A serial arm defined by a URDF, with batched forward kinematics through pytorch-kinematics."""
+"""A serial arm defined by a URDF: its pytorch-kinematics chain, and batched forward kinematics of that chain in a
+compiled kernel (pytorch-kinematics' own costs ~0.8 ms a call in Python and ~3 us a configuration, where the
+collision checks place the arm's capsules at thousands of configurations per candidate)."""
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 from xml.etree import ElementTree as ET
 
+import numpy as np
 import pytorch_kinematics as pk
 import torch
 from pytorch_kinematics.urdf_parser_py.urdf import URDF
 
-from kinematics.se3 import check_configurations
+from kinematics.compiled import kernel
+from kinematics.se3 import check_configurations, invert
+
+
+@kernel()
+def chain_frames(q, parent_T_frame, joint, axes, out):  # fmt: skip
+    """Every frame's pose in the root into out [B, F, 4, 4] for configurations q [B, dof] (float64): frame f is
+    `parent_T_frame[f]` [F, 4, 4] (its pose at q = 0 in the frame before it) turned by joint `joint[f]` (-1:
+    fixed) about its unit axis `axes[joint[f]]` [dof, 3]."""
+    L, R = np.empty((3, 4)), np.empty((3, 3))  # L: parent_T_frame[f] @ [R(axis, q), 0; 0, 1]
+    for b in range(q.shape[0]):
+        for f in range(parent_T_frame.shape[0]):
+            S = parent_T_frame[f]
+            j = joint[f]
+            if j < 0:
+                L[:, :] = S[:3, :]
+            else:
+                x, y, z = axes[j, 0], axes[j, 1], axes[j, 2]
+                c, s = math.cos(q[b, j]), math.sin(q[b, j])
+                t = 1.0 - c
+                R[0, 0], R[0, 1], R[0, 2] = t * x * x + c, t * x * y - s * z, t * x * z + s * y
+                R[1, 0], R[1, 1], R[1, 2] = t * x * y + s * z, t * y * y + c, t * y * z - s * x
+                R[2, 0], R[2, 1], R[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
+                for r in range(3):
+                    for k in range(3):
+                        L[r, k] = S[r, 0] * R[0, k] + S[r, 1] * R[1, k] + S[r, 2] * R[2, k]
+                    L[r, 3] = S[r, 3]
+            T = out[b, f]
+            if f == 0:
+                T[:3, :] = L
+            else:
+                P = out[b, f - 1]
+                for r in range(3):
+                    for k in range(4):
+                        T[r, k] = P[r, 0] * L[0, k] + P[r, 1] * L[1, k] + P[r, 2] * L[2, k]
+                    T[r, 3] += P[r, 3]  # the parent's origin
+            T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 def kinematic_urdf(urdf: str) -> bytes:
@@ -74,17 +115,39 @@ class SerialArm:
         limits = self.joint_limits.to(q.dtype)
         return ((q >= limits[:, 0] - tolerance) & (q <= limits[:, 1] + tolerance)).all(-1)
 
+    @functools.cached_property
+    def _frame_tables(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """The chain's frame names, root first, and `chain_frames`' parent_T_frame, joint and axes: read off the
+        float64 chain, its frames at q = 0 and its joints."""
+        chain = self.chain(torch.float64)
+        names = chain.get_frame_names(exclude_fixed=False)
+        at_zero = chain.forward_kinematics(torch.zeros(1, self.dof, dtype=torch.float64), end_only=False)
+        root_T_frame = [at_zero[name].get_matrix()[0] for name in names]
+        parent_T_frame = [root_T_frame[0]] + [invert(a) @ b for a, b in itertools.pairwise(root_T_frame)]
+        joints = [chain.find_frame(name).joint for name in names]
+        joint = [-1 if j.joint_type == "fixed" else self.joint_names.index(j.name) for j in joints]
+        axes = np.zeros((self.dof, 3))
+        for j in joints:
+            if j.joint_type != "fixed":
+                axes[self.joint_names.index(j.name)] = j.axis.to(torch.float64).numpy()
+        return names, torch.stack(parent_T_frame).numpy(), np.array(joint, dtype=np.int64), axes
+
+    def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Every link's pose [..., 4, 4] in `root`, root to tip, for configurations q [..., dof] (computed in
+        float64, returned in q's dtype)."""
+        names, parent_T_frame, joint, axes = self._frame_tables
+        flat = q.detach().reshape(-1, self.dof).to(torch.float64).contiguous()
+        out = np.empty((flat.shape[0], len(names), 4, 4))
+        chain_frames(flat.numpy(), parent_T_frame, joint, axes, out)
+        root_T_frame = torch.from_numpy(out).to(q.dtype).reshape(*q.shape[:-1], len(names), 4, 4)
+        return {name: root_T_frame[..., f, :, :] for f, name in enumerate(names)}
+
     def link_positions(self, q: torch.Tensor) -> torch.Tensor:
         """Origins of every link from root to tip [..., L, 3] in `root` (for drawing the arm)."""
         check_configurations(q, self.dof)
-        flat = q.reshape(-1, self.dof)
-        frames = self.chain(q.dtype).forward_kinematics(flat, end_only=False)
-        positions = torch.stack([frames[name].get_matrix()[:, :3, 3] for name in frames], 1)
-        return positions.reshape(*q.shape[:-1], -1, 3)
+        return torch.stack([frame[..., :3, 3] for frame in self.frames(q).values()], -2)
 
     def forward(self, q: torch.Tensor) -> torch.Tensor:
         """Joint values [..., dof] -> pose of `tip` in `root` [..., 4, 4], in q's dtype."""
         check_configurations(q, self.dof)
-        flat = q.reshape(-1, self.dof)
-        root_T_tip = self.chain(q.dtype).forward_kinematics(flat, end_only=True).get_matrix()
-        return root_T_tip.reshape(*q.shape[:-1], 4, 4)
+        return self.frames(q)[self.tip]

@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import torch
 
-from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules, link_frames
+from kinematics.capsules import CapsuleSet, body_frames, gaps, least_gap, link_capsules
 from service.core.problem import Problem
 from service.core.scene import Person, RobotPlacement, human_arm, pr2_arm
 
@@ -50,13 +50,13 @@ def person_body(person: Person) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.T
 def person_arm(person: Person, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
     """The arm's capsules and their segments [..., A, 3] in `world` for configurations q [..., 7]."""
     _, arm_capsules = person_capsules(person.stature, person.side)
-    return arm_capsules, arm_capsules.placed(link_frames(person.arm, q), person.world_T_shoulder)
+    return arm_capsules, arm_capsules.placed(person.arm.frames(q), person.world_T_shoulder)
 
 
 def robot_links(robot: RobotPlacement, q: torch.Tensor) -> tuple[CapsuleSet, tuple[torch.Tensor, torch.Tensor]]:
     """The PR2's capsules and their segments [..., C, 3] in `world` for configurations q [..., 7]."""
     capsules = robot_capsules(robot.torso)
-    return capsules, capsules.placed(link_frames(robot.arm, q), robot.world_T_base)
+    return capsules, capsules.placed(robot.arm.frames(q), robot.world_T_base)
 
 
 def robot_clear(problem: Problem, q: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

@@ -51,6 +51,20 @@ def test_forward_matches_a_fresh_pytorch_kinematics_chain(name):
     torch.testing.assert_close(arm.forward(q), chain.forward_kinematics(q).get_matrix(), atol=1e-12, rtol=0)
 
 
+@pytest.mark.parametrize("name", ARMS)
+def test_every_link_frame_matches_pytorch_kinematics(name):
+    """The compiled kernel against the library's own forward kinematics of the same chain, frame by frame."""
+    arm = ARMS[name]()
+    chain = pk.build_serial_chain_from_urdf(arm.urdf.encode(), arm.tip, arm.root).to(dtype=torch.float64)
+    q = random_configurations(arm.sampling_limits, 300, seed=3)
+    expected = chain.forward_kinematics(q, end_only=False)
+    frames = arm.frames(q.reshape(3, 100, 7))
+    assert list(frames) == list(expected)
+    for name, frame in frames.items():
+        assert frame.shape == (3, 100, 4, 4)
+        torch.testing.assert_close(frame.reshape(300, 4, 4), expected[name].get_matrix(), atol=1e-12, rtol=0)
+
+
 def test_forward_keeps_batch_shape_and_dtype(right_arm):
     q = torch.zeros(3, 2, 7, dtype=torch.float32)
     pose = right_arm.forward(q)
