@@ -21,7 +21,8 @@ import numpy as np
 import torch
 
 from kinematics.compiled import kernel
-from kinematics.srs_ik import compact_rows, parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_ik import PART, compact_rows, parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_kernel import Parameters
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
@@ -118,6 +119,47 @@ def solution_sums(q, valid, found, count, start, stop, rest, weights, scale, lam
         solutions[b], Z[b], E[b], S[b], least[b] = float(kept), weight_sum, weighted, total, low
 
 
+class _Inputs(NamedTuple):
+    """What `target_sums` and `listed_target_sums` hand the kernels: the arm's parameters, the float64 frames
+    (base_T_object, object_T_palm, palm_T_hand), the cost's rest and weights, N and the IK's NumPy dtype."""
+
+    params: Parameters
+    frames: list[np.ndarray]
+    rest: np.ndarray
+    weights: np.ndarray
+    N: int
+    dtype: np.dtype
+
+
+def _inputs(
+    arm: HumanArm,
+    base_T_object: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    swivel_samples: int,
+    cost: tuple[torch.Tensor, torch.Tensor, float],
+    dtype: torch.dtype,
+) -> _Inputs:
+    if not isinstance(swivel_samples, int) or swivel_samples < 1:
+        raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
+    geometry = arm.geometry
+    transforms = (base_T_object, object_T_palm, arm.palm_T_hand(torch.float64))
+    frames = [t.detach().to(torch.float64).contiguous().numpy() for t in transforms]
+    rest, weights = (t.detach().to(torch.float64).contiguous().numpy() for t in cost[:2])
+    numpy_dtype = torch.empty(0, dtype=dtype).numpy().dtype
+    return _Inputs(parameters(geometry, dtype), frames, rest, weights, solutions_per_target(geometry, swivel_samples),
+                   numpy_dtype)  # fmt: skip
+
+
+def _solve_and_sum(
+    inputs: _Inputs, R: np.ndarray, p: np.ndarray, start: int, stop: int, swivel_samples: int, scale: float,
+    lam: float, out: TargetSums,
+) -> None:  # fmt: skip
+    """The sums of the targets of hand frames R [n, 3, 3], p [n, 3] into out[start:stop] (n = stop - start)."""
+    found, q, valid, swivel, step = compact_rows(stop - start, inputs.N, inputs.dtype)
+    count = solve_part(R, p, 0, stop - start, swivel_samples, inputs.params, False, (found, q, valid, swivel, step))
+    solution_sums(q, valid, found, count, start, stop, inputs.rest, inputs.weights, scale, lam, *out)
+
+
 def target_sums(
     arm: HumanArm,
     base_T_object: torch.Tensor,
@@ -137,24 +179,44 @@ def target_sums(
     do not depend on the split. `cancelled` is asked before each part of `kinematics.srs_ik.PART` targets: once it
     answers True the rest are left, and this returns False. The poses are not checked (as
     `HumanArm.inverse_solvable`)."""
-    if not isinstance(swivel_samples, int) or swivel_samples < 1:
-        raise ValueError(f"swivel_samples: expected a positive integer, got {swivel_samples!r}")
-    geometry = arm.geometry
-    params = parameters(geometry, dtype)
-    transforms = (base_T_object, object_T_palm, arm.palm_T_hand(torch.float64))
-    arrays = [t.detach().to(torch.float64).contiguous().numpy() for t in transforms]
-    rest, weights = (t.detach().to(torch.float64).contiguous().numpy() for t in cost[:2])
-    N, numpy_dtype = solutions_per_target(geometry, swivel_samples), torch.empty(0, dtype=dtype).numpy().dtype
+    inputs = _inputs(arm, base_T_object, object_T_palm, swivel_samples, cost, dtype)
 
     def run(offset: int, end: int) -> bool:
         if cancelled is not None and cancelled():
             return False
         start, stop, size = targets.start + offset, targets.start + end, end - offset
-        R, p = np.empty((size, 3, 3), numpy_dtype), np.empty((size, 3), numpy_dtype)
-        hand_frames(*arrays, start, stop, R, p)
-        found, q, valid, swivel, step = compact_rows(size, N, numpy_dtype)
-        count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
-        solution_sums(q, valid, found, count, start, stop, rest, weights, cost[2], lam, *out)
+        R, p = np.empty((size, 3, 3), inputs.dtype), np.empty((size, 3), inputs.dtype)
+        hand_frames(*inputs.frames, start, stop, R, p)
+        _solve_and_sum(inputs, R, p, start, stop, swivel_samples, cost[2], lam, out)
         return True
 
     return all(run_parts(len(targets), run))
+
+
+def listed_target_sums(
+    arm: HumanArm,
+    base_T_object: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    swivel_samples: int,
+    cost: tuple[torch.Tensor, torch.Tensor, float],
+    lam: float,
+    dtype: torch.dtype,
+    targets: np.ndarray,
+    out: TargetSums,
+    cancelled: Callable[[], bool] | None = None,
+) -> bool:
+    """`target_sums` of the targets `targets` [M] (p * K + k, any order) into `out` [M], row by row: the same
+    sums to the bit as `target_sums` gives each of them."""
+    inputs = _inputs(arm, base_T_object, object_T_palm, swivel_samples, cost, dtype)
+
+    def run(start: int, stop: int) -> bool:
+        if cancelled is not None and cancelled():
+            return False
+        R, p = np.empty((stop - start, 3, 3), inputs.dtype), np.empty((stop - start, 3), inputs.dtype)
+        listed_hand_frames(*inputs.frames, targets[start:stop], R, p)
+        _solve_and_sum(inputs, R, p, start, stop, swivel_samples, cost[2], lam, out)
+        return True
+
+    # Parts of at most PART, at least four a thread: a few thousand targets would make one or two uneven parts.
+    part = max(min(PART, -(-targets.shape[0] // (4 * torch.get_num_threads()))), 1)
+    return all(run_parts(targets.shape[0], run, part))

@@ -23,6 +23,7 @@ import torch
 
 from kinematics.compiled import kernel
 from kinematics.srs_bounds import least_cost_bounds, solvable
+from kinematics.srs_sums import TargetSums, listed_target_sums
 from service.core.costs import WeightedDistance
 from service.core.metrics import DTYPE, CandidateMetrics, GoalCosts, GraspStats, candidate_metrics, least_contributions
 from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, sum_person
@@ -30,6 +31,9 @@ from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, 
 BOUNDED_METRICS = ("expected", "average")
 FIRST_SHARE = 1 / 16  # of the poses, by bound, scored before the selection asks for more
 COVERING_ROUNDS = 5  # of `available`'s rounds, those that pick the fewest targets that could decide the rest
+# Cost units taken off a solved least cost where it bounds a mean of costs at least as large: the mean's rounding
+# (a few ulps of costs of 4-20) must not lift the bound above it.
+EXACT_MARGIN = 1e-9
 
 
 def applies(problem: Problem, metric: str, has_goals: bool) -> bool:
@@ -44,11 +48,13 @@ def applies(problem: Problem, metric: str, has_goals: bool) -> bool:
 class PoseBounds:
     """The bounded search's state: each pose's bound on the `metric` of any candidate there (`pose` [P], inf
     where no target is within reach), each target's bound on its least cost (`least` [P, K], inf where it is
-    not within reach), and which poses are `scored` [P]."""
+    not within reach or has no solution), which of those are the target's least cost itself, solved (`exact` [P,
+    K]; less `EXACT_MARGIN`), and which poses are `scored` [P]."""
 
     metric: str
     pose: torch.Tensor
     least: torch.Tensor
+    exact: torch.Tensor
     scored: torch.Tensor
 
 
@@ -90,9 +96,7 @@ def bounded_search(
     terms = (cost.rest, cost.weights, cost.scale)
     least = torch.from_numpy(least_cost_bounds(arm, shoulder_T(problem, poses), object_T_palm, terms, IK_DTYPE))
     least = least.view(P, K)
-    zeros = torch.zeros(P, K, dtype=DTYPE)
-    bounds_only = GraspStats(zeros, zeros, zeros, zeros, least, torch.zeros(P, dtype=DTYPE))
-    pose_bound = least_contributions(bounds_only, goals, metric).amin(-1)
+    pose_bound = _contributions(least, goals, metric).amin(-1)
     hand = GraspStats(
         count=torch.zeros(P, K, dtype=DTYPE),
         Z=torch.zeros(P, K, dtype=DTYPE),
@@ -111,7 +115,9 @@ def bounded_search(
         expected_goal=nan,
         available=torch.zeros(P, R, dtype=torch.bool),
     )
-    bounds = PoseBounds(metric, pose_bound, least, torch.zeros(P, dtype=torch.bool))
+    bounds = PoseBounds(
+        metric, pose_bound, least, torch.zeros(P, K, dtype=torch.bool), torch.zeros(P, dtype=torch.bool)
+    )
     first = pose_bound.sort(stable=True).indices[: max(math.ceil(P * FIRST_SHARE), 1)]
     first = first[torch.isfinite(pose_bound[first])]
     if first.numel():
@@ -133,13 +139,61 @@ def score_below(
     deadline: float | None = None,
 ) -> bool:
     """Score every unscored pose whose bound is at most `value` (inf: every pose within reach); whether any
-    was."""
-    rows = (~bounds.scored & torch.isfinite(bounds.pose) & (bounds.pose <= value)).nonzero().squeeze(-1)
+    was. Below a finite value the bounds are first made tighter (`tighten`), and only the poses still at most
+    `value` are scored."""
+
+    def below() -> torch.Tensor:
+        return (~bounds.scored & torch.isfinite(bounds.pose) & (bounds.pose <= value)).nonzero().squeeze(-1)
+
+    rows = below()
+    if rows.numel() and math.isfinite(value):
+        tighten(problem, poses, object_T_palm, goals, value, bounds, rows, deadline)
+        rows = below()
     if not rows.numel():
         return False
     _score(problem, poses, object_T_palm, free, goals, rows, metrics, hand, deadline)
     bounds.scored[rows] = True
     return True
+
+
+def _contributions(least: torch.Tensor, goals: GoalCosts | None, metric: str) -> torch.Tensor:
+    """`metrics.least_contributions` of least costs (or bounds on them) [n, K]."""
+    zeros = torch.zeros_like(least)
+    return least_contributions(GraspStats(zeros, zeros, zeros, zeros, least, zeros[:, 0]), goals, metric)
+
+
+def tighten(
+    problem: Problem,
+    poses: torch.Tensor,
+    object_T_palm: torch.Tensor,
+    goals: GoalCosts | None,
+    value: float,
+    bounds: PoseBounds,
+    rows: torch.Tensor,
+    deadline: float | None = None,
+) -> None:
+    """Solve the least cost of every target of poses `rows` whose contribution to the pose's bound is at most
+    `value` (`kinematics.srs_sums.listed_target_sums`, the scoring's own sums), and bound those poses by them: a
+    pose's bound rests on its few targets of least bound, which the IK of those alone settles, most often above
+    `value` (and then the pose is left unscored)."""
+    K = object_T_palm.shape[0]
+    pick = (_contributions(bounds.least[rows], goals, bounds.metric) <= value) & ~bounds.exact[rows]
+    pose, grasp = pick.nonzero(as_tuple=True)
+    if not pose.numel():
+        return
+    cost = problem.cost
+    assert isinstance(cost, WeightedDistance)
+    targets = (rows[pose] * K + grasp).numpy()
+    sums = TargetSums(*(np.empty(targets.shape[0]) for _ in range(5)))
+    finished = listed_target_sums(problem.person.arm, shoulder_T(problem, poses), object_T_palm,
+                                  problem.swivel_samples, (cost.rest, cost.weights, cost.scale), problem.rationality,
+                                  IK_DTYPE, targets, sums,
+                                  lambda: deadline is not None and time.perf_counter() > deadline)  # fmt: skip
+    if not finished:
+        check_deadline(deadline, "bounding the handover poses")
+    bounds.least[rows[pose], grasp] = torch.from_numpy(sums.least) - EXACT_MARGIN
+    bounds.exact[rows[pose], grasp] = True
+    bounds.pose[rows] = _contributions(bounds.least[rows], goals, bounds.metric).amin(-1)
 
 
 def _words(mask: np.ndarray) -> np.ndarray:
@@ -195,9 +249,11 @@ def available(
     K, R = free.shape
     grasp_words = _words(free.numpy())  # [K, W]
     undecided = _words(np.ones((rows.shape[0], R), dtype=np.bool_))  # [U, W]
-    least = bounds.least[rows].numpy()
+    least, exact = bounds.least[rows].numpy(), bounds.exact[rows].numpy()
+    solved, grasp = (exact & np.isfinite(least)).nonzero()  # `tighten` found these targets' solutions
+    np.bitwise_and.at(undecided, solved, ~grasp_words[grasp])
     by_bound = np.argsort(least, axis=1, kind="stable").astype(np.int32)  # [U, K]: least bound first
-    untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1))
+    untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1)) & ~np.take_along_axis(exact, by_bound, axis=1)
     base_T_object = shoulder_T(problem, poses[rows])
     rounds = 0
     while True:

@@ -34,8 +34,9 @@ GOAL_SOLUTION_BYTES = 40  # per goal IK solution, kept for the whole request (q,
 POSE_GRASP_BYTES = 48  # per (handover pose, human grasp): the reduced sums
 SHIFT_BYTES = 16  # per (handover pose, human grasp) summed straight from the IK: moving the sums to one shift
 # per (handover pose, human grasp) of a search summed straight from the IK, which may be bounded
-# (`service.core.bounds`): the least-cost bounds, and the unscored poses' existence rounds (their order, masks)
-BOUND_BYTES = 48
+# (`service.core.bounds`): the least-cost bounds and which are solved, the unscored poses' existence rounds (their
+# order, masks), and the targets `tighten` solves (their indices and sums: at most every target, once)
+BOUND_BYTES = 112
 # per human IK solution of one batch of candidates re-scored under the body checks (the person's IK at their poses,
 # copied per candidate, the arm's capsules, the float64 reductions): measured 240-300 (mug, top 50 by average cost)
 MASK_BATCH_BYTES = 400

@@ -124,6 +124,28 @@ def test_a_poses_metrics_are_the_same_bits_scored_alone_or_with_others():
         )
 
 
+@pytest.mark.parametrize("body", [REQUESTS[0], REQUESTS[1], REQUESTS[6]])
+def test_tightened_bounds_are_the_solved_least_costs_and_still_bound_every_pose(body):
+    """`tighten` solves the targets of least bound below a value: their bounds become their least costs (less
+    the margin), the others stay, and every pose's bound stays at most the least of its candidates' metric."""
+    request, problem, grasps, poses = scene(body)
+    scored = planner.bounded_search(problem, region(request.region), request.metric)
+    full = planner.search(problem, region(request.region))
+    state = scored.bounds
+    before, goal_costs = state.least.clone(), scored.goals.costs
+    rows = (~state.scored & torch.isfinite(state.pose)).nonzero().squeeze(-1)
+    value = float(state.pose[rows].quantile(0.5))
+    at_most = int((state.pose[rows] <= value).sum())
+    bounds.tighten(problem, poses, grasps.human.object_T_grasp, goal_costs, value, state, rows)
+    solved = state.exact
+    assert solved.any() and not solved[state.scored].any()
+    assert torch.equal(state.least[solved], full.hand.least[solved] - bounds.EXACT_MARGIN)
+    assert torch.equal(state.least[~solved], before[~solved])
+    metric = getattr(full.metrics, request.metric).nan_to_num(torch.inf).amin(-1)
+    assert bool((state.pose[rows] <= metric[rows]).all())
+    assert int((state.pose[rows] <= value).sum()) < at_most // 4  # far fewer poses left to score
+
+
 def ranked(selection, metric):
     return [
         (r.pose_index, r.robot_grasp_index, r.robot_q.tolist(), float(getattr(r.detail.metrics, metric).flatten()[0]))

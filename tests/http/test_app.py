@@ -425,7 +425,7 @@ def counter(http: httpx.Client, name: str, **labels: str) -> float:
 
 
 def test_a_client_that_hangs_up_frees_its_worker_and_the_next_plan_does_not_wait():
-    # About 7 s alone on one thread (2026-12-20, the bounded search; 1.4 billion solutions in the full search,
+    # About 6.5 s alone on one thread (2026-12-20, the bounded search; 1.4 billion solutions in the full search,
     # admitted by the raised limits): a plan that kept running after its client left would hold the next one up
     # for seconds, far past the 1.5 s allowed below.
     slow = {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 128}, "top_k": 5}

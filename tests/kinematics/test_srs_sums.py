@@ -1,5 +1,6 @@
 """The closed form reduced to Boltzmann sums (`kinematics.srs_sums.target_sums`): equal to the same sums of `inverse`'s
-solutions done by hand, whatever the threads and the range; rounded to the IK's dtype once; cancellable."""
+solutions done by hand, whatever the threads and the range, or for listed targets; rounded to the IK's dtype once;
+cancellable."""
 
 import math
 
@@ -9,7 +10,7 @@ import torch
 
 from kinematics import HumanArm, srs_ik
 from kinematics.se3 import compose, make_transform, rot_x, rot_z
-from kinematics.srs_sums import TargetSums, target_sums
+from kinematics.srs_sums import TargetSums, listed_target_sums, target_sums
 from tests.conftest import random_configurations
 
 SCALE = 6.85
@@ -103,6 +104,23 @@ def test_sums_do_not_depend_on_the_threads_or_the_range(monkeypatch):
     for array_whole, array_part in zip(whole, part, strict=True):
         np.testing.assert_array_equal(array_part[333:901], array_whole[333:901])
         assert np.isnan(array_part[:333]).all() and np.isnan(array_part[901:]).all()  # nothing else written
+
+
+def test_listed_targets_have_the_sums_of_the_whole_range_to_the_bit(monkeypatch):
+    arm = HumanArm()
+    base_T_object, object_T_palm = scene(arm, 30, 20, seed=6)
+    args = (arm, base_T_object, object_T_palm, 16, arm.rest.tolist(), arm.weights.tolist(), 10.0, torch.float32)
+    whole = summed(*args)
+    targets = np.random.default_rng(4).permutation(600)[:250]  # any order, repeats of none
+    out = TargetSums(*(np.full(250, np.nan) for _ in range(5)))
+    cost = (arm.rest, arm.weights, SCALE)
+    monkeypatch.setattr(srs_ik, "PART", 9)  # many parts
+    assert listed_target_sums(arm, base_T_object, object_T_palm, 16, cost, 10.0, torch.float32, targets, out)
+    for array_whole, array_listed in zip(whole, out, strict=True):
+        np.testing.assert_array_equal(array_listed, array_whole[targets])
+    assert 0 < (out.solutions > 0).sum() < 250
+    assert not listed_target_sums(arm, base_T_object, object_T_palm, 16, cost, 10.0, torch.float32, targets, out,
+                                  lambda: True)  # fmt: skip
 
 
 def test_float64_poses_are_rounded_to_the_ik_dtype_once_as_inverse_rounds_them():

@@ -1,6 +1,6 @@
 """Deadlines in every phase: a request whose budget runs out stops between chunks of goal IK, scoring, the PR2's
-reach, the bounded search's count of available candidates or the plans' detail, within about a second of its
-deadline (one chunk of work; measured ~0.1-0.3 s)."""
+reach, the bounded search's tightening of its bounds and count of available candidates, or the plans' detail,
+within about a second of its deadline (one chunk of work; measured ~0.1-0.3 s)."""
 
 import time
 
@@ -67,6 +67,22 @@ def test_the_bounded_searchs_count_of_available_candidates_stops_between_parts()
         return bounds.available(problem, scored.poses, grasps.human.object_T_grasp, grasps.free, pose_bounds, deadline)
 
     assert overshoot(count, 0.2, "counting the available candidates") < OVERSHOOT_S
+
+
+def test_the_bounded_searchs_tightening_stops_between_parts():
+    # Every target within reach of the unscored poses solved (~770,000, some 9 s on one thread, 2026-12-20).
+    request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 128})
+    problem = build_problem(request)
+    scored = planner.bounded_search(problem, region(request.region), "expected")
+    assert scored.bounds is not None and scored.goals is None
+    state = scored.bounds
+    rows = (~state.scored & torch.isfinite(state.pose)).nonzero().squeeze(-1)
+    value = float(state.pose[rows].max())
+
+    def tighten(deadline):
+        bounds.tighten(problem, scored.poses, scored.grasps.human.object_T_grasp, None, value, state, rows, deadline)
+
+    assert overshoot(tighten, 0.2, "bounding the handover poses") < OVERSHOOT_S
 
 
 def test_the_reach_stops_between_batches():
