@@ -12,11 +12,9 @@ import torch
 
 from capsules import distance
 from capsules.shapes import bounding_capsules, without_contained
-from kinematics.capsule_bounds import sphere_bounds
+from kinematics.capsule_bounds import least_gaps
 from kinematics.human import HumanArm
 from kinematics.urdf import LinkGeometry, rpy_matrix
-
-PAIRS_PER_CALL = 16384  # pairs of placed sets per kernel call: A x B bytes each for the near capsule pairs
 
 
 @dataclass(frozen=True)
@@ -115,29 +113,15 @@ def least_gap(
     """The least gap [n] over the `checked` [A, B] pairs (all by default) of n pairs of placed sets, the first
     placed as `first_at` [n] of its segments [m, A, 3] and the second as `second_at` [n] of [b, B, 3] (float64):
     exact where it is below `below`, otherwise a lower bound of it that is not. Only the capsule pairs whose
-    bounding spheres come closer than `below` (`kinematics.capsule_bounds`) get the exact distance: most pairs of a
-    person and a robot are far apart. `PAIRS_PER_CALL` pairs at a time."""
-    (start1, end1), (start2, end2) = first_segments, second_segments
-    radius1, radius2 = first.radius.to(start1.dtype), second.radius.to(start2.dtype)
-    spheres = [
-        array.contiguous().numpy()
-        for start, end, radius in ((start1, end1, radius1), (start2, end2, radius2))
-        for array in ((start + end) / 2, (end - start).norm(dim=-1) / 2 + radius)
-    ]
+    bounding spheres come closer than `below` get the exact distance (`kinematics.capsule_bounds`): most pairs of
+    a person and a robot are far apart."""
     if checked is None:
         checked = torch.ones(len(first), len(second), dtype=torch.bool)
-    c1, r1, c2, r2 = spheres
-    n = first_at.shape[0]
-    gap = torch.empty(n, dtype=start1.dtype)
-    for begin in range(0, n, PAIRS_PER_CALL):
-        at1, at2 = first_at[begin : begin + PAIRS_PER_CALL], second_at[begin : begin + PAIRS_PER_CALL]
-        near = torch.empty(at1.shape[0], len(first), len(second), dtype=torch.bool)
-        least = gap[begin : begin + at1.shape[0]]  # a view: the kernel writes the part's bounds into `gap`
-        sphere_bounds(c1, r1, at1.numpy(), c2, r2, at2.numpy(), checked.numpy(), below, near.numpy(), least.numpy())
-        pair, i, j = near.nonzero(as_tuple=True)
-        if pair.numel():
-            s1, e1 = start1[at1[pair], i], end1[at1[pair], i]
-            s2, e2 = start2[at2[pair], j], end2[at2[pair], j]
-            exact = distance.capsule_distance(s1, e1, radius1[i], s2, e2, radius2[j], torch)
-            least.scatter_reduce_(0, pair, exact, "amin")
+    arrays = []
+    for capsules, (start, end) in ((first, first_segments), (second, second_segments)):
+        radius = capsules.radius.to(start.dtype)
+        arrays += [t.contiguous().numpy() for t in (start, end, radius, (start + end) / 2)]
+        arrays.append(((end - start).norm(dim=-1) / 2 + radius).contiguous().numpy())
+    gap = torch.empty(first_at.shape[0], dtype=first_segments[0].dtype)
+    least_gaps(*arrays[:5], first_at.numpy(), *arrays[5:], second_at.numpy(), checked.numpy(), below, gap.numpy())
     return gap

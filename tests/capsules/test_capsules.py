@@ -37,6 +37,18 @@ def test_capsule_distances_agree_with_coal_to_a_micrometre(xp):
     assert (ours[~apart] <= 1e-9).all()
 
 
+def test_the_compiled_segment_distance_is_the_batched_one_with_its_degenerate_cases():
+    """`kinematics.capsule_bounds.segment_distance` (the planner's least gaps) against `capsules.distance`'s, on
+    points, parallel segments and general ones."""
+    from kinematics.capsule_bounds import segment_distance as compiled
+
+    p1, q1, _, p2, q2, _ = random_capsules(600, 1)
+    q1[200:210] = p1[200:210] + 1e-7  # segments shorter than EPSILON's square root: points too
+    batched = segment_distance(p1, q1, p2, q2, np)
+    scalar = np.array([compiled(p1[i], q1[i], p2[i], q2[i]) for i in range(600)])
+    np.testing.assert_allclose(scalar, batched, rtol=0, atol=1e-15)
+
+
 @pytest.mark.parametrize("xp", [np, torch], ids=["numpy", "torch"])
 def test_the_closest_points_lie_on_the_segments_at_their_distance_and_are_coals(xp):
     p1, q1, r1, p2, q2, r2 = arrays = random_capsules(600, 3)
@@ -108,9 +120,9 @@ def test_a_urdf_capsule_is_one_capsule_and_an_unknown_solid_is_refused():
 
 
 def test_least_gap_of_placed_pairs_is_the_least_checked_gap_where_it_is_below_the_threshold():
-    """`kinematics.capsules.least_gap` over n pairs of placed sets (sphere bounds in the compiled kernel, exact
-    distances for the near pairs only) against every checked pair's exact gap: equal where the least gap is below
-    `below`, a lower bound not below it elsewhere; in several kernel calls as in one."""
+    """`kinematics.capsules.least_gap` over n pairs of placed sets (the compiled kernel: sphere bounds, exact
+    distances for the near pairs only) against every checked pair's exact gap by `capsules.distance`: equal where
+    the least gap is below `below`, a lower bound not below it elsewhere."""
     from kinematics import capsules as placed
 
     generator = torch.Generator().manual_seed(5)
@@ -144,8 +156,3 @@ def test_least_gap_of_placed_pairs_is_the_least_checked_gap_where_it_is_below_th
     assert 500 < int(close.sum()) < n - 500
     torch.testing.assert_close(gap[close], exact[close], rtol=0, atol=1e-15)
     assert (gap[~close] >= below).all() and (gap[~close] <= exact[~close] + 1e-15).all()
-    original, placed.PAIRS_PER_CALL = placed.PAIRS_PER_CALL, 700
-    try:
-        assert torch.equal(placed.least_gap(first, segments1, at1, second, segments2, at2, below, checked), gap)
-    finally:
-        placed.PAIRS_PER_CALL = original

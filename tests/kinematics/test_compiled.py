@@ -44,19 +44,19 @@ def test_the_kernels_are_cached_where_numba_can_write_and_compiled_in_memory_whe
 
 COMPILE = """
 import kinematics
-from kinematics import capsule_bounds, pr2_kernel, srs_kernel, srs_sums
+from kinematics import capsule_bounds, chain, pr2_kernel, srs_kernel, srs_sums
 kinematics.compile_kernels()
 dtypes = sorted({str(signature[0].dtype) for signature in srs_kernel.sinusoids_range.signatures})
 sums_dtypes = sorted({str(signature[0].dtype) for signature in srs_sums.solution_sums.signatures})
 pr2 = (len(pr2_kernel.branches.signatures), len(pr2_kernel.refine.signatures))
-print(*dtypes, *sums_dtypes, *pr2, len(capsule_bounds.sphere_bounds.signatures))
+print(*dtypes, *sums_dtypes, *pr2, len(chain.chain_frames.signatures), len(capsule_bounds.least_gaps.signatures))
 """
 
 
-def test_compile_kernels_compiles_both_closed_forms_for_both_dtypes_and_the_sphere_bounds():
+def test_compile_kernels_compiles_both_closed_forms_for_both_dtypes_the_forward_kinematics_and_the_gaps():
     """`kinematics.compile_kernels` (the Docker image's build step), in a fresh process, leaves the human kernel
-    and its sums compiled for float32 and float64 targets, the PR2's for its branches and its refinement, and the
-    capsules' sphere bounds."""
+    and its sums compiled for float32 and float64 targets, the PR2's for its branches and its refinement, the
+    arms' forward kinematics and the capsules' least gaps."""
     env = {key: value for key, value in os.environ.items() if not key.startswith("NUMBA_")}
     completed = subprocess.run(
         [sys.executable, "-c", COMPILE],
@@ -67,4 +67,4 @@ def test_compile_kernels_compiles_both_closed_forms_for_both_dtypes_and_the_sphe
         timeout=300,
     )
     assert completed.returncode == 0, completed.stderr
-    assert completed.stdout.split() == ["float32", "float64", "float32", "float64", "1", "1", "1"]
+    assert completed.stdout.split() == ["float32", "float64", "float32", "float64", "1", "1", "1", "1"]
