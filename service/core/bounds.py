@@ -205,27 +205,59 @@ def _words(mask: np.ndarray) -> np.ndarray:
 
 
 @kernel()
-def _covering(by_bound, untried, grasp_words, undecided, picked):  # fmt: skip
-    """Per pose u, down its grasps `by_bound` [U, K]: picked[u, rank] where the target is `untried` [U, K] and
-    its grasp (`grasp_words` [K, W]) frees some robot grasp still `undecided` [U, W] that no target picked
-    before it frees: the fewest targets, least bound first, that could decide them all."""
-    U, K = by_bound.shape
+def _by_bound(least, exact, order):  # fmt: skip
+    """Per pose u: its targets still to try (bound `least` [U, K] finite, not `exact`) into order[u, :n[u]],
+    least bound first (ties in grasp order); returns n [U]."""
+    U, K = least.shape
+    count = np.zeros(U, dtype=np.int64)
+    for u in range(U):
+        n = 0
+        for k in range(K):
+            if math.isfinite(least[u, k]) and not exact[u, k]:
+                order[u, n] = k
+                n += 1
+        row = order[u, :n].copy()
+        order[u, :n] = row[np.argsort(least[u, row], kind="mergesort")]
+        count[u] = n
+    return count
+
+
+@kernel()
+def _pick(order, count, untried, grasp_words, undecided, covering, pose, grasp):  # fmt: skip
+    """The targets of this round into pose and grasp [.] (their number returned), each then tried: per pose u,
+    down `order` [U, K] (`count` [U] of them), the `untried` [U, K] targets whose grasp (`grasp_words` [K, W])
+    frees some robot grasp still `undecided` [U, W]; `covering`: only one that frees some robot grasp that no
+    target picked before it frees (the fewest, least bound first, that could decide them all)."""
     W = undecided.shape[1]
     open_ = np.empty(W, dtype=np.uint64)
-    for u in range(U):
+    picked = 0
+    for u in range(order.shape[0]):
         for w in range(W):
             open_[w] = undecided[u, w]
-        for rank in range(K):
+        for rank in range(count[u]):
             if not untried[u, rank]:
                 continue
-            k = by_bound[u, rank]
+            k = order[u, rank]
             frees = False
             for w in range(W):
                 frees = frees or (grasp_words[k, w] & open_[w]) != 0
             if frees:
-                picked[u, rank] = True
-                for w in range(W):
-                    open_[w] &= ~grasp_words[k, w]
+                untried[u, rank] = False
+                pose[picked], grasp[picked] = u, k
+                picked += 1
+                if covering:
+                    for w in range(W):
+                        open_[w] &= ~grasp_words[k, w]
+    return picked
+
+
+@kernel()
+def _mark(pose, grasp, has, grasp_words, undecided):  # fmt: skip
+    """The robot grasps that the targets (pose, grasp [n]) that `has` [n] a solution free are no longer undecided."""
+    for i in range(pose.shape[0]):
+        if has[i]:
+            for w in range(undecided.shape[1]):
+                undecided[pose[i], w] &= ~grasp_words[grasp[i], w]
 
 
 def available(
@@ -240,7 +272,7 @@ def available(
     leaves free, `free` [K, R], with a solution), as the full search counts them. In rounds over all the poses at
     once, each solving whether the targets it picks have a solution and marking the robot grasps that those make
     available. The first picks per pose the fewest targets within reach that could decide every robot grasp
-    (`_covering`, least bound first: the likeliest to have a solution); each after it, every target within reach
+    (`_pick`, least bound first: the likeliest to have a solution); each after it, every target within reach
     whose grasp would make some robot grasp still undecided available (a robot grasp with none has to be shown
     so target by target)."""
     rows = (~bounds.scored & torch.isfinite(bounds.pose)).nonzero().squeeze(-1)
@@ -251,29 +283,25 @@ def available(
     undecided = _words(np.ones((rows.shape[0], R), dtype=np.bool_))  # [U, W]
     least, exact = bounds.least[rows].numpy(), bounds.exact[rows].numpy()
     solved, grasp = (exact & np.isfinite(least)).nonzero()  # `tighten` found these targets' solutions
-    np.bitwise_and.at(undecided, solved, ~grasp_words[grasp])
-    by_bound = np.argsort(least, axis=1, kind="stable").astype(np.int32)  # [U, K]: least bound first
-    untried = np.isfinite(np.take_along_axis(least, by_bound, axis=1)) & ~np.take_along_axis(exact, by_bound, axis=1)
+    _mark(solved, grasp, np.ones(solved.shape[0], dtype=np.bool_), grasp_words, undecided)
+    order = np.empty(least.shape, dtype=np.int64)
+    count = _by_bound(least, exact, order)
+    untried = np.ones(least.shape, dtype=np.bool_)  # by rank in `order`
+    pose, grasp = np.empty(int(count.sum()), dtype=np.int64), np.empty(int(count.sum()), dtype=np.int64)
     base_T_object = shoulder_T(problem, poses[rows])
     rounds = 0
     while True:
         check_deadline(deadline, "counting the available candidates")
-        if rounds < COVERING_ROUNDS:
-            picked = np.zeros_like(untried)
-            _covering(by_bound, untried, grasp_words, undecided, picked)
-        else:
-            picked = untried & (grasp_words[by_bound] & undecided[:, None]).any(-1)
-        if not picked.any():
+        picked = _pick(order, count, untried, grasp_words, undecided, rounds < COVERING_ROUNDS, pose, grasp)
+        if not picked:
             break
-        pose, rank = picked.nonzero()
-        grasp = by_bound[pose, rank]
-        untried[pose, rank] = False
         has = solvable(problem.person.arm, base_T_object, object_T_palm, problem.swivel_samples, IK_DTYPE,
-                       pose * K + grasp, lambda: deadline is not None and time.perf_counter() > deadline)  # fmt: skip
+                       pose[:picked] * K + grasp[:picked],
+                       lambda: deadline is not None and time.perf_counter() > deadline)  # fmt: skip
         if has is None:  # stopped: the deadline has passed
             check_deadline(deadline, "counting the available candidates")
         assert has is not None
-        np.bitwise_and.at(undecided, pose[has], ~grasp_words[grasp[has]])
+        _mark(pose[:picked], grasp[:picked], has, grasp_words, undecided)
         rounds += 1
     decided = np.unpackbits(undecided.view(np.uint8), axis=1, bitorder="little")[:, :R]
     return int(rows.shape[0] * R - decided.sum())

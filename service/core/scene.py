@@ -7,7 +7,7 @@ moved and turned (`x`, `y`, `heading`). The shoulder frame is the human arm's ba
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import torch
 
@@ -54,17 +54,26 @@ class Person:
 
     @property
     def world_T_person(self) -> torch.Tensor:
-        return planar_transform(self.x, self.y, self.heading)
+        return self._world_T_person.clone()
 
     @property
     def world_T_shoulder(self) -> torch.Tensor:
         """The arm's shoulder: at shoulder height, half the shoulder width to the arm's side."""
+        return self._world_T_shoulder.clone()
+
+    # Made once per person (a plan asks for them dozens of times); the properties hand out copies.
+    @cached_property
+    def _world_T_person(self) -> torch.Tensor:
+        return planar_transform(self.x, self.y, self.heading)
+
+    @cached_property
+    def _world_T_shoulder(self) -> torch.Tensor:
         arm = self.arm
         lateral = -arm.shoulder_width / 2 if self.side == "right" else arm.shoulder_width / 2
         person_T_shoulder = make_transform(
             torch.eye(3, dtype=torch.float64), torch.tensor([0.0, lateral, arm.shoulder_height], dtype=torch.float64)
         )
-        return self.world_T_person @ person_T_shoulder
+        return self._world_T_person @ person_T_shoulder
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,10 @@ class RobotPlacement:
 
     @property
     def world_T_base(self) -> torch.Tensor:
+        return self._world_T_base.clone()
+
+    @cached_property
+    def _world_T_base(self) -> torch.Tensor:  # made once per placement; the property hands out copies
         return planar_transform(self.x, self.y, self.heading)
 
 
