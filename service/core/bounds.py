@@ -31,6 +31,7 @@ from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, 
 BOUNDED_METRICS = ("expected", "average")
 FIRST_SHARE = 1 / 16  # of the poses, by bound, scored before the selection asks for more
 COVERING_ROUNDS = 5  # of `available`'s rounds, those that pick the fewest targets that could decide the rest
+BOUND_BUCKETS = 32  # of each pose's range of bounds, the order in which `available` tries its targets
 # Cost units taken off a solved least cost where it bounds a mean of costs at least as large: the mean's rounding
 # (a few ulps of costs of 4-20) must not lift the bound above it.
 EXACT_MARGIN = 1e-9
@@ -207,18 +208,33 @@ def _words(mask: np.ndarray) -> np.ndarray:
 @kernel()
 def _by_bound(least, exact, order):  # fmt: skip
     """Per pose u: its targets still to try (bound `least` [U, K] finite, not `exact`) into order[u, :n[u]],
-    least bound first (ties in grasp order); returns n [U]."""
+    least bound first to a `BOUND_BUCKETS`-th of the pose's range of bounds, then in grasp order (a counting
+    sort: the order only says which targets are tried first, not what is counted); returns n [U]."""
     U, K = least.shape
     count = np.zeros(U, dtype=np.int64)
+    bucket = np.empty(K, dtype=np.int64)
+    starts = np.empty(BOUND_BUCKETS + 1, dtype=np.int64)
     for u in range(U):
-        n = 0
+        low, high, n = math.inf, -math.inf, 0
         for k in range(K):
             if math.isfinite(least[u, k]) and not exact[u, k]:
-                order[u, n] = k
-                n += 1
-        row = order[u, :n].copy()
-        order[u, :n] = row[np.argsort(least[u, row], kind="mergesort")]
+                low, high, n = min(low, least[u, k]), max(high, least[u, k]), n + 1
         count[u] = n
+        if n == 0:
+            continue
+        scale = BOUND_BUCKETS / (high - low) if high > low else 0.0
+        starts[:] = 0
+        for k in range(K):
+            bucket[k] = -1
+            if math.isfinite(least[u, k]) and not exact[u, k]:
+                bucket[k] = min(int((least[u, k] - low) * scale), BOUND_BUCKETS - 1)
+                starts[bucket[k] + 1] += 1
+        for b in range(BOUND_BUCKETS):
+            starts[b + 1] += starts[b]
+        for k in range(K):
+            if bucket[k] >= 0:
+                order[u, starts[bucket[k]]] = k
+                starts[bucket[k]] += 1
     return count
 
 
@@ -232,9 +248,13 @@ def _pick(order, count, untried, grasp_words, undecided, covering, pose, grasp):
     open_ = np.empty(W, dtype=np.uint64)
     picked = 0
     for u in range(order.shape[0]):
+        left = np.uint64(0)
         for w in range(W):
             open_[w] = undecided[u, w]
+            left |= open_[w]
         for rank in range(count[u]):
+            if left == 0:  # nothing left to decide at this pose
+                break
             if not untried[u, rank]:
                 continue
             k = order[u, rank]
@@ -246,8 +266,10 @@ def _pick(order, count, untried, grasp_words, undecided, covering, pose, grasp):
                 pose[picked], grasp[picked] = u, k
                 picked += 1
                 if covering:
+                    left = np.uint64(0)
                     for w in range(W):
                         open_[w] &= ~grasp_words[k, w]
+                        left |= open_[w]
     return picked
 
 
