@@ -15,7 +15,7 @@ from service.core.errors import PlanningError
 from service.core.grasps import GraspSet
 from service.core.masking import solution_metrics
 from service.core.metrics import DTYPE, CandidateMetrics, finite_shift
-from service.core.problem import GoalSolutions, Problem, Thresholds, solve_person
+from service.core.problem import GoalSolutions, Problem, Solutions, Thresholds, solve_person
 
 HISTOGRAM_BINS = 20
 
@@ -101,13 +101,15 @@ def describe(
     free: torch.Tensor,
     robot_q: torch.Tensor | None = None,
     clear: torch.Tensor | None = None,
+    solved: Solutions | None = None,
 ) -> Detail:
     """Every available configuration of one candidate (the human grasps `free` [K] leaves and, with the PR2 at
     robot_q [7] and `body_clearance` set, those clear of the PR2's arm: `clear` [K, N] where the search has
     them already, `service.core.masking`); PlanningError if it leaves the person none at the handover. With
-    robot_q, `closest` is the closest robot-person pair at the likeliest one."""
+    robot_q, `closest` is the closest robot-person pair at the likeliest one. `solved` [1, K, N]: the person's
+    IK at the pose, where the caller has it (`solve_person`)."""
     lam = problem.rationality
-    hand = solve_person(problem, world_T_object[None], human.object_T_grasp)  # [1, K, N]
+    hand = solve_person(problem, world_T_object[None], human.object_T_grasp) if solved is None else solved
     valid = hand.valid[0] & free[:, None]
     if robot_q is not None and problem.body_clearance is not None:
         if clear is None:

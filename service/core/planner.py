@@ -410,14 +410,20 @@ def select(problem: Problem, scored: Search, metric: str, top_k: int, deadline: 
         timings["reach"] -= lazily
 
     mark = time.perf_counter()
-    ranked = []
     indices, configurations, clear = found.best(top_k)
-    for index, robot_q, clear_q in zip(indices.tolist(), configurations, clear, strict=True):
+    pose_of = [index // R for index in indices.tolist()]
+    described: dict[int, Ranked] = {}
+    person, person_at = None, -1
+    for rank in sorted(range(len(pose_of)), key=pose_of.__getitem__):  # a pose's plans together: its IK once
         _check(deadline, "describing the plans")
-        p, r = divmod(index, R)
-        tool = grasps.robot.object_T_grasp[r]
-        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, grasps.free[:, r], robot_q, clear_q)
-        ranked.append(Ranked(p, r, robot_q, detail))
+        p, r = divmod(int(indices[rank]), R)
+        if p != person_at:
+            person, person_at = solve_person(problem, poses[p][None], grasps.human.object_T_grasp), p
+        tool, robot_q = grasps.robot.object_T_grasp[r], configurations[rank]
+        free = grasps.free[:, r]
+        detail = describe(problem, grasps.human, scored.goals, poses[p], tool, free, robot_q, clear[rank], person)
+        described[rank] = Ranked(p, r, robot_q, detail)
+    ranked = [described[rank] for rank in range(len(pose_of))]
     timings["detail"] = time.perf_counter() - mark
     mark = time.perf_counter()
     available = scored.available(problem, deadline)

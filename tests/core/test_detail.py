@@ -9,6 +9,7 @@ from service.core import detail as detail_module
 from service.core import planner
 from service.core.collision import person_clear
 from service.core.detail import describe, riskiest
+from service.core.problem import solve_person
 from service.runtime.problems import build_problem, region
 from service.wire import PlanRequest
 
@@ -48,7 +49,8 @@ def test_a_single_configuration_is_its_own_riskiest():
 
 def test_the_plans_detail_under_the_body_checks_is_that_of_describing_them_afresh(monkeypatch):
     """`select` hands each plan's detail the person's configurations the search found clear of the PR2 (the
-    detail checks none again); the detail is the same as `describe` checking them itself."""
+    detail checks none again) and the person's IK at its pose (solved once for the plans at one pose); the detail
+    is the same as `describe` solving and checking them itself."""
     request = PlanRequest.model_validate(
         {
             "object": "mug",
@@ -59,10 +61,12 @@ def test_the_plans_detail_under_the_body_checks_is_that_of_describing_them_afres
     )
     problem = build_problem(request)
     assert problem.body_clearance is not None
-    checks = []
+    checks, solves = [], []
     monkeypatch.setattr(detail_module, "person_clear", lambda *args: checks.append(args) or person_clear(*args))
+    monkeypatch.setattr(planner, "solve_person", lambda *args: solves.append(args) or solve_person(*args))
     scored, selection = planner.plan(problem, region(request.region), request.metric, request.top_k)
     assert len(selection.ranked) == 3 and not checks
+    assert len(solves) == len({plan.pose_index for plan in selection.ranked}) < 3  # two plans share a pose
     grasps = scored.grasps
     for plan in selection.ranked:
         tool = grasps.robot.object_T_grasp[plan.robot_grasp_index]
