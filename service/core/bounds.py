@@ -29,7 +29,8 @@ from service.core.metrics import DTYPE, CandidateMetrics, GoalCosts, GraspStats,
 from service.core.problem import IK_DTYPE, Problem, check_deadline, shoulder_T, sum_person
 
 BOUNDED_METRICS = ("expected", "average")
-FIRST_SHARE = 1 / 16  # of the poses, by bound, scored before the selection asks for more
+FIRST_SHARE = 1 / 16  # of the poses, those of least bound, whose bounds are tightened before any is scored
+FIRST_SCORED = 32  # of those, the poses of least tightened bound, scored before the selection asks for more
 COVERING_ROUNDS = 5  # of `available`'s rounds, those that pick the fewest targets that could decide the rest
 BOUND_BUCKETS = 32  # of each pose's range of bounds, the order in which `available` tries its targets
 # Cost units taken off a solved least cost where it bounds a mean of costs at least as large: the mean's rounding
@@ -88,8 +89,11 @@ def bounded_search(
     metric: str,
     deadline: float | None = None,
 ) -> tuple[CandidateMetrics, GraspStats, PoseBounds]:
-    """Metrics [P, R] and handover stats [P, K] of the poses of least bound (`FIRST_SHARE` of them), the other
-    rows empty (no configuration available, NaN costs, inf least costs), and the bounds to score more by."""
+    """Metrics [P, R] and handover stats [P, K] of the poses most likely to hold the plans, the other rows empty
+    (no configuration available, NaN costs, inf least costs), and the bounds to score more by. The likeliest:
+    of the `FIRST_SHARE` of poses of least bound, their bounds tightened (`tighten`, up to the largest of
+    theirs), the `FIRST_SCORED` of least tightened bound (a least cost orders the poses far better than a bound
+    before any IK)."""
     P, K, R = poses.shape[0], object_T_palm.shape[0], free.shape[1]
     cost = problem.cost
     assert isinstance(cost, WeightedDistance)
@@ -121,6 +125,10 @@ def bounded_search(
     )
     first = pose_bound.sort(stable=True).indices[: max(math.ceil(P * FIRST_SHARE), 1)]
     first = first[torch.isfinite(pose_bound[first])]
+    if first.numel():
+        tighten(problem, poses, object_T_palm, goals, float(pose_bound[first[-1]]), bounds, first, deadline)
+        first = first[bounds.pose[first].sort(stable=True).indices[:FIRST_SCORED]]
+        first = first[torch.isfinite(bounds.pose[first])]
     if first.numel():
         _score(problem, poses, object_T_palm, free, goals, first, metrics, hand, deadline)
         bounds.scored[first] = True

@@ -132,13 +132,13 @@ def test_tightened_bounds_are_the_solved_least_costs_and_still_bound_every_pose(
     scored = planner.bounded_search(problem, region(request.region), request.metric)
     full = planner.search(problem, region(request.region))
     state = scored.bounds
-    before, goal_costs = state.least.clone(), scored.goals.costs
+    before, solved_before, goal_costs = state.least.clone(), state.exact.clone(), scored.goals.costs
     rows = (~state.scored & torch.isfinite(state.pose)).nonzero().squeeze(-1)
     value = float(state.pose[rows].quantile(0.5))
     at_most = int((state.pose[rows] <= value).sum())
     bounds.tighten(problem, poses, grasps.human.object_T_grasp, goal_costs, value, state, rows)
     solved = state.exact
-    assert solved.any() and not solved[state.scored].any()
+    assert (solved & ~solved_before).any() and not (solved & ~solved_before)[state.scored].any()  # rows' only
     assert torch.equal(state.least[solved], full.hand.least[solved] - bounds.EXACT_MARGIN)
     assert torch.equal(state.least[~solved], before[~solved])
     metric = getattr(full.metrics, request.metric).nan_to_num(torch.inf).amin(-1)

@@ -56,7 +56,7 @@ def test_scoring_stops_between_chunks():
 
 
 def test_the_bounded_searchs_count_of_available_candidates_stops_between_parts():
-    # ~2 s of existence tests on one thread (2026-12-20): the poses the bounded search left unscored, 4,000 of them.
+    # ~3 s of existence tests on one thread (2026-12-20): the poses the bounded search left unscored, 5,800 of them.
     request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 128})
     problem = build_problem(request)
     scored = planner.bounded_search(problem, region(request.region), "expected")
@@ -70,7 +70,7 @@ def test_the_bounded_searchs_count_of_available_candidates_stops_between_parts()
 
 
 def test_the_bounded_searchs_tightening_stops_between_parts():
-    # Every target within reach of the unscored poses solved (~770,000, some 9 s on one thread, 2026-12-20).
+    # Every target within reach of the unscored poses solved (~860,000, some 10 s on one thread, 2026-12-20).
     request = PlanRequest(object="mug", swivel_samples=256, region={"counts": [4, 4, 4], "orientations": 128})
     problem = build_problem(request)
     scored = planner.bounded_search(problem, region(request.region), "expected")
@@ -107,6 +107,8 @@ def test_the_details_stop_between_plans(monkeypatch):
         n = world_T_tool.shape[0]
         return torch.ones(n, dtype=torch.bool), torch.zeros(n, 7), torch.zeros(n, dtype=torch.bool)
 
+    # The 100 plans' details take ~0.18 s on one thread (2026-12-20; the plans at one pose share its IK), what
+    # comes before them ~5 ms.
     monkeypatch.setattr(planner, "reach", reaches_all)
-    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.2, "describing the plans")
+    late = overshoot(lambda d: planner.select(problem, scored, "expected", 100, d), 0.03, "describing the plans")
     assert late < OVERSHOOT_S

@@ -29,9 +29,9 @@ SETTINGS = Settings(
     limits={"max_human_ik_targets": 3_000_000, "max_ik_solutions": 2_000_000_000},
 )
 TINY = PlanRequest.model_validate(TINY_PLAN)
-# About 6.5 s on one thread (2026-12-20, the bounded search: 2 s scoring the poses that may hold its plans, 3 s
-# counting the others' available candidates), in parts of a few milliseconds: far past the tests' waits, on a
-# faster machine too (1.4 billion IK solutions in the full search, within SETTINGS' limits; 0.8 GB).
+# About 6.5 s on one thread (2026-12-20, the bounded search: 2.7 s bounding and scoring the poses that may hold its
+# plans, 2.5 s counting the others' available candidates), in parts of a few milliseconds: far past the tests'
+# waits, on a faster machine too (1.4 billion IK solutions in the full search, within SETTINGS' limits; 0.8 GB).
 SLOW = PlanRequest.model_validate(
     {"object": "mug", "swivel_samples": 256, "region": {"counts": [4, 4, 4], "orientations": 128}}
 )
