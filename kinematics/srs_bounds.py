@@ -32,7 +32,7 @@ import torch
 
 from kinematics.compiled import kernel
 from kinematics.se3 import compose
-from kinematics.srs_ik import PART, compact_rows, parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_ik import compact_rows, listed_part, parameters, run_parts, solutions_per_target, solve_part
 from kinematics.srs_kernel import reach_geometry
 from kinematics.srs_sums import listed_hand_frames
 
@@ -158,6 +158,4 @@ def solvable(
         has[start + found[:count]] = valid[:count].any(axis=1)
         return True
 
-    # Parts of at most PART, at least four a thread: a few thousand targets would make one or two uneven parts.
-    part = max(min(PART, -(-targets.shape[0] // (4 * torch.get_num_threads()))), 1)
-    return has if all(run_parts(targets.shape[0], run, part)) else None
+    return has if all(run_parts(targets.shape[0], run, listed_part(targets.shape[0]))) else None

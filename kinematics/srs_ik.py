@@ -263,6 +263,12 @@ def run_parts(B: int, run: Callable[[int, int], T], part: int | None = None) -> 
     return [run(start, stop) for start, stop in zip(starts, stops, strict=True)]
 
 
+def listed_part(M: int) -> int:
+    """`run_parts`' part for M listed targets: at most `PART`, at least four parts a thread (a few thousand
+    targets would otherwise make one or two uneven parts)."""
+    return max(min(PART, -(-M // (4 * torch.get_num_threads()))), 1)
+
+
 def compact_rows(size: int, N: int, dtype: np.dtype) -> tuple[np.ndarray, ...]:
     """`solve_part`'s out for `size` targets written in order (found, q, valid, swivel, step): rows are written
     only for targets with a feasible arc, and np.empty's untouched pages cost no memory."""

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from kinematics.compiled import kernel
-from kinematics.srs_ik import PART, compact_rows, parameters, run_parts, solutions_per_target, solve_part
+from kinematics.srs_ik import compact_rows, listed_part, parameters, run_parts, solutions_per_target, solve_part
 from kinematics.srs_kernel import Parameters
 
 if TYPE_CHECKING:
@@ -217,6 +217,4 @@ def listed_target_sums(
         _solve_and_sum(inputs, R, p, start, stop, swivel_samples, cost[2], lam, out)
         return True
 
-    # Parts of at most PART, at least four a thread: a few thousand targets would make one or two uneven parts.
-    part = max(min(PART, -(-targets.shape[0] // (4 * torch.get_num_threads()))), 1)
-    return all(run_parts(targets.shape[0], run, part))
+    return all(run_parts(targets.shape[0], run, listed_part(targets.shape[0])))
