@@ -22,13 +22,15 @@ COPY service ./service
 COPY clients ./clients
 # Serving only: the studies' SciPy and matplotlib (the `studies` extra) stay out of the image.
 RUN pip install ".[server]" && useradd --create-home --uid 10001 handover
-# The closed forms' Numba kernels, compiled into a cache the service's user owns (and group 0, for platforms that
-# run images as an arbitrary user in that group): without it every container start would compile them again
-# (~10 s) where the user cannot write beside the installed sources. From /, so that the installed package is
-# compiled (Numba's cache is keyed by the source file), not /app's copy; for a generic x86-64 (NUMBA_CPU_NAME),
-# as the cache is keyed by the CPU too and the image runs on other CPUs than the one that built it. A read-only
-# container compiles them in memory at each start instead (kinematics.compiled).
+# The closed forms' and the planner's Numba kernels, compiled into a cache the service's user owns (and group 0,
+# for platforms that run images as an arbitrary user in that group): without it every container start would
+# compile them again (~10 s, and seconds more in the first plans) where the user cannot write beside the
+# installed sources. From /, so that the installed package is compiled (Numba's cache is keyed by the source
+# file), not /app's copy; for a generic x86-64 (NUMBA_CPU_NAME), as the cache is keyed by the CPU too and the
+# image runs on other CPUs than the one that built it. A read-only container compiles them in memory at each
+# start instead (kinematics.compiled).
 RUN cd / && python -c "import kinematics; kinematics.compile_kernels()" \
+    && python -c "from service.runtime.planning import compile_planner; compile_planner()" \
     && chown -R handover:0 /var/cache/handover-numba && chmod -R g=u /var/cache/handover-numba
 
 USER handover

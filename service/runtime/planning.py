@@ -29,6 +29,13 @@ def run_plan(request: PlanRequest, deadline: float | None = None) -> PlanRespons
     return response.model_copy(update={"timings_s": {"setup": setup, **phases, "total": time.perf_counter() - start}})
 
 
+def compile_planner() -> None:
+    """Compile the planner's own kernels (the bounded search's, the metrics', the body checks'; or load them from
+    Numba's cache) by planning the default request with a goal once: what the first plans of a process would
+    otherwise pay, some seconds. `kinematics.compile_kernels` compiles the closed forms."""
+    run_plan(PlanRequest(object="mug", goals=["shelf_right_upright"]))
+
+
 def run_evaluate(request: EvaluateRequest, *, deadline: float | None = None) -> EvaluateResponse:
     """Evaluate one candidate of a request in full; `deadline` as in `run_plan`."""
     problem = build_problem(request)

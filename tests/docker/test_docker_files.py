@@ -99,9 +99,9 @@ def test_runs_as_a_user_it_creates_not_root():
 
 
 def test_the_kernels_are_compiled_into_a_numba_cache_the_user_owns():
-    """The image compiles the closed forms once, after installing the project and before dropping to its user,
-    from the installed package, for a generic CPU, into `NUMBA_CACHE_DIR`, which it gives to that user and to
-    group 0 (Numba reads and updates its cache there)."""
+    """The image compiles the closed forms and the planner's kernels once, after installing the project and
+    before dropping to its user, from the installed package, for a generic CPU, into `NUMBA_CACHE_DIR`, which it
+    gives to that user and to group 0 (Numba reads and updates its cache there)."""
     env = re.search(r"NUMBA_CACHE_DIR=(\S+)", " ".join(steps("ENV")))
     assert env, "NUMBA_CACHE_DIR is not set"
     runs = steps("RUN")
@@ -110,6 +110,8 @@ def test_the_kernels_are_compiled_into_a_numba_cache_the_user_owns():
     user = steps("USER")[0]
     cache = env.group(1)
     assert project < compiled and f"chown -R {user}:0 {cache}" in runs[compiled]
+    assert runs[compiled].index("kinematics.compile_kernels()") < runs[compiled].index("compile_planner()")
+    assert runs[compiled].index("compile_planner()") < runs[compiled].index("chown")
     assert f"chmod -R g=u {cache}" in runs[compiled]  # an arbitrary user in group 0 may write it too
     # Compiled for a generic CPU: the cache is keyed by the CPU, and the image runs on others than its builder's.
     assert "NUMBA_CPU_NAME=generic" in " ".join(steps("ENV"))

@@ -68,3 +68,29 @@ def test_compile_kernels_compiles_both_closed_forms_for_both_dtypes_the_forward_
     )
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.split() == ["float32", "float64", "float32", "float64", "1", "1", "1", "1"]
+
+
+PLANNER = """
+from kinematics import capsule_bounds, chain, srs_bounds, srs_sums
+from service.core import bounds, metrics
+from service.runtime.planning import compile_planner
+compile_planner()
+kernels = (bounds._by_bound, bounds._pick, bounds._mark, metrics._free_sums, srs_bounds.bound_range,
+           srs_sums.listed_hand_frames, srs_sums.solution_sums, capsule_bounds.least_gaps, chain.chain_frames)
+print(*(min(len(kernel.signatures), 1) for kernel in kernels))
+"""
+
+
+def test_compile_planner_leaves_the_planners_own_kernels_compiled():
+    """`service.runtime.planning.compile_planner` (the Docker image's build step after `compile_kernels`), in a
+    fresh process, runs every kernel of a default plan: the bounded search's, the metrics', the body checks'."""
+    completed = subprocess.run(
+        [sys.executable, "-c", PLANNER],
+        cwd=ROOT,
+        env=dict(os.environ) | {"PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.split() == ["1"] * 9
