@@ -300,7 +300,7 @@ def solve_part(
                               parameters.bend, parameters.eps, source, coefficients, sinusoids, has_roots, roots_y,
                               roots_x, elbow)  # fmt: skip
     roots = np.arctan2(roots_y[:reached], roots_x[:reached], out=roots_y[:reached])
-    y, x = np.empty((reached, N, ARGUMENTS)), np.empty((reached, N, ARGUMENTS))
+    y, x = np.empty((reached, ARGUMENTS, N)), np.empty((reached, ARGUMENTS, N))
     code = np.empty((reached, N), dtype=np.int8)
     count = cut_range(roots, has_roots, sinusoids, coefficients, source, reached, samples, parameters.branches,
                       parameters.tables, dense, found, swivel, step, y, x, code, elbow)  # fmt: skip

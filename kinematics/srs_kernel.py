@@ -8,6 +8,11 @@ sinusoids and their roots' atan2 arguments, `cut_range` cuts the swivel circle a
 and writes each solution's atan2 arguments, and `joints_range` makes the joints from their values
 (`kinematics.srs_ik.solve_part`). All are free of the GIL, so threads split a batch (`kinematics.srs_ik.solve`).
 
+Each pass does its per-target work in its own loop body and reaches the targets' arrays by index. An inlined
+helper that takes arrays and loops over something costs two atomic reference-count operations per array per
+call, which Numba's pruning does not remove: per target, such calls had taken a fifth of the IK's time
+(`kinematics.compiled`). The helpers left take scalars, or have no loops.
+
 The parameters of an arm (`Parameters`) are flat arrays made once per geometry by `kinematics.srs_ik`.
 """
 
@@ -25,8 +30,8 @@ ARCS = 25  # 0 and the two roots of each of the 12 limit sinusoids
 TINY = np.finfo(np.float64).tiny
 NO_BEND_TEST = -3.0  # `Parameters.bend` where the hand-bend test does not apply
 ARGUMENTS = 7  # atan2 evaluations per solution: four for the shoulder's Euler angles, three for the wrist's
-LOCK_TOTAL, LOCK_DIFFERENCE = 1, 2  # `shoulder_arguments`: which Euler sum to keep at the gimbal lock
-LIVE, FEASIBLE = 1, 2  # `_samples`' flags of a solution (its branch pair has a feasible arc; its own arc is
+LOCK_TOTAL, LOCK_DIFFERENCE = 1, 2  # `swivel_arguments`: which Euler sum to keep at the gimbal lock
+LIVE, FEASIBLE = 1, 2  # `cut_range`'s flags of a solution (its branch pair has a feasible arc; its own arc is
 # feasible), beside 4 x its shoulder's lock in one code
 
 
@@ -57,41 +62,72 @@ def remainder(x: float) -> float:
 
 
 @kernel(inline=True)
-def shoulder_arguments(r, y, x):
-    """The atan2 arguments (y, x)[0:4] of the Euler Y-X-Z angles of a rotation [3, 3] (`shoulder_angles`), and
-    which of its sums and differences to keep at the gimbal lock (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere)."""
-    y[0], x[0] = r[0, 1] - r[2, 0], r[0, 0] + r[2, 1]  # (1 + sin beta) (cos, sin)(alpha - gamma)
-    y[1], x[1] = -(r[0, 1] + r[2, 0]), r[0, 0] - r[2, 1]  # (1 - sin beta) (cos, sin)(alpha + gamma)
-    y[2], x[2] = r[1, 0], r[1, 1]  # cos(beta) (sin, cos)(gamma)
-    y[3], x[3] = -r[1, 2], math.sqrt(r[1, 0] * r[1, 0] + r[1, 1] * r[1, 1])  # (sin, |cos|)(beta)
-    if r[1, 0] * r[1, 0] + r[1, 1] * r[1, 1] < 1e-12:  # cos(beta)^2 == 0: exactly at the lock
-        return LOCK_TOTAL if r[1, 2] < 0.0 else LOCK_DIFFERENCE
-    return 0
+def _root_remainder(angle: float) -> float:
+    """`remainder` of an atan2 value (in [-pi, pi]): the same bits, by one addition."""
+    m = angle + TWO_PI if angle < 0.0 else angle + 0.0
+    return m if m < TWO_PI else 0.0
 
 
 @kernel(inline=True)
-def shoulder_angles(a, lock):
-    """Euler Y-X-Z angles with cos(beta) >= 0 from the atan2 values a[0:4] of `shoulder_arguments`: alpha -/+
+def swivel_arguments(coefficients, t, sines, cosines, N, y, x, code, row):
+    """The atan2 arguments y and x [7, N] of the Euler angles of N solutions at their swivel angles' (sin, cos)
+    (sines, cosines [N]): [0:4] the shoulder's Y-X-Z angles (`shoulder_angles`), [4:7] the wrist's Z-X-Y angles
+    with cos(b) >= 0; and, in code [N], 4 x which of the shoulder's Euler sums to keep at its gimbal lock
+    (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere) added to its codes that are not 0. Each group's rotation is A
+    sin psi + B cos psi + C (coefficients [2, 3, 3, 3]). The loops run over the solutions with the coefficients
+    in scalars, so that the compiler vectorises them."""
+    a00, b00, c00 = coefficients[t, 0, 0, 0, 0], coefficients[t, 0, 0, 0, 1], coefficients[t, 0, 0, 0, 2]
+    a01, b01, c01 = coefficients[t, 0, 0, 1, 0], coefficients[t, 0, 0, 1, 1], coefficients[t, 0, 0, 1, 2]
+    a10, b10, c10 = coefficients[t, 0, 1, 0, 0], coefficients[t, 0, 1, 0, 1], coefficients[t, 0, 1, 0, 2]
+    a11, b11, c11 = coefficients[t, 0, 1, 1, 0], coefficients[t, 0, 1, 1, 1], coefficients[t, 0, 1, 1, 2]
+    a12, b12, c12 = coefficients[t, 0, 1, 2, 0], coefficients[t, 0, 1, 2, 1], coefficients[t, 0, 1, 2, 2]
+    a20, b20, c20 = coefficients[t, 0, 2, 0, 0], coefficients[t, 0, 2, 0, 1], coefficients[t, 0, 2, 0, 2]
+    a21, b21, c21 = coefficients[t, 0, 2, 1, 0], coefficients[t, 0, 2, 1, 1], coefficients[t, 0, 2, 1, 2]
+    for n in range(N):
+        sin_psi, cos_psi = sines[n], cosines[n]
+        r00 = a00 * sin_psi + b00 * cos_psi + c00
+        r01 = a01 * sin_psi + b01 * cos_psi + c01
+        r10 = a10 * sin_psi + b10 * cos_psi + c10
+        r11 = a11 * sin_psi + b11 * cos_psi + c11
+        r12 = a12 * sin_psi + b12 * cos_psi + c12
+        r20 = a20 * sin_psi + b20 * cos_psi + c20
+        r21 = a21 * sin_psi + b21 * cos_psi + c21
+        y[row, 0, n], x[row, 0, n] = r01 - r20, r00 + r21  # (1 + sin beta) (cos, sin)(alpha - gamma)
+        y[row, 1, n], x[row, 1, n] = -(r01 + r20), r00 - r21  # (1 - sin beta) (cos, sin)(alpha + gamma)
+        y[row, 2, n], x[row, 2, n] = r10, r11  # cos(beta) (sin, cos)(gamma)
+        y[row, 3, n], x[row, 3, n] = -r12, math.sqrt(r10 * r10 + r11 * r11)  # (sin, |cos|)(beta)
+    a01, b01, c01 = coefficients[t, 1, 0, 1, 0], coefficients[t, 1, 0, 1, 1], coefficients[t, 1, 0, 1, 2]
+    a11, b11, c11 = coefficients[t, 1, 1, 1, 0], coefficients[t, 1, 1, 1, 1], coefficients[t, 1, 1, 1, 2]
+    a20, b20, c20 = coefficients[t, 1, 2, 0, 0], coefficients[t, 1, 2, 0, 1], coefficients[t, 1, 2, 0, 2]
+    a21, b21, c21 = coefficients[t, 1, 2, 1, 0], coefficients[t, 1, 2, 1, 1], coefficients[t, 1, 2, 1, 2]
+    a22, b22, c22 = coefficients[t, 1, 2, 2, 0], coefficients[t, 1, 2, 2, 1], coefficients[t, 1, 2, 2, 2]
+    for n in range(N):
+        sin_psi, cos_psi = sines[n], cosines[n]
+        r01 = a01 * sin_psi + b01 * cos_psi + c01
+        r11 = a11 * sin_psi + b11 * cos_psi + c11
+        y[row, 4, n], x[row, 4, n] = -r01, r11
+        y[row, 5, n], x[row, 5, n] = a21 * sin_psi + b21 * cos_psi + c21, math.sqrt(r01 * r01 + r11 * r11)
+        y[row, 6, n], x[row, 6, n] = -(a20 * sin_psi + b20 * cos_psi + c20), a22 * sin_psi + b22 * cos_psi + c22
+    for n in range(N):  # exactly at the lock: cos(beta)^2 == 0
+        if code[row, n] and y[row, 2, n] * y[row, 2, n] + x[row, 2, n] * x[row, 2, n] < 1e-12:
+            code[row, n] += 4 * (LOCK_TOTAL if y[row, 3, n] > 0.0 else LOCK_DIFFERENCE)
+
+
+@kernel(inline=True)
+def shoulder_angles(a0, a1, a2, a3, lock):
+    """Euler Y-X-Z angles with cos(beta) >= 0 from the atan2 values a0..a3 of `swivel_arguments` [0:4]: alpha -/+
     gamma from sums and differences of entries that stay well conditioned near the gimbal lock, where gamma is
     set to 0; alpha and gamma turned by pi where gamma is a half turn from the direction of (r10, r11)."""
-    difference, total = a[0], a[1]
+    difference, total = a0, a1
     if lock == LOCK_TOTAL:
         total = difference
     elif lock == LOCK_DIFFERENCE:
         difference = total
     alpha = (total + difference) / 2.0
     gamma = (total - difference) / 2.0
-    if remainder(gamma - a[2] + math.pi / 2.0) > math.pi:  # cos(beta) < 0 on this triple
-        return alpha + math.pi, a[3], gamma + math.pi
-    return alpha, a[3], gamma
-
-
-@kernel(inline=True)
-def wrist_arguments(r, y, x):
-    """The atan2 arguments (y, x)[4:7] of the Euler Z-X-Y angles of a rotation [3, 3] with cos(b) >= 0."""
-    y[4], x[4] = -r[0, 1], r[1, 1]
-    y[5], x[5] = r[2, 1], math.sqrt(r[0, 1] * r[0, 1] + r[1, 1] * r[1, 1])
-    y[6], x[6] = -r[2, 0], r[2, 2]
+    if remainder(gamma - a2 + math.pi / 2.0) > math.pi:  # cos(beta) < 0 on this triple
+        return alpha + math.pi, a3, gamma + math.pi
+    return alpha, a3, gamma
 
 
 @kernel()
@@ -223,38 +259,39 @@ def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
 
 
 @kernel(inline=True)
-def _limit_sinusoid(coefficients, rows, k, sinusoids, roots_y, roots_x):  # fmt: skip
-    """Limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[k], and the
-    atan2 arguments of its roots into roots_y and roots_x [2k], [2k + 1]; whether it has roots ((0, 1) both where
-    not). For a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase,
-    with sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
-    transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
+def _limit_sinusoid(coefficients, rows, t, k, sinusoids, roots_y, roots_x):  # fmt: skip
+    """Target t's limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[t,
+    k], and the atan2 arguments of its roots into roots_y and roots_x [t, 2k], [t, 2k + 1]; whether it has roots
+    ((0, 1) both where not). For a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and
+    pi - base - phase, with sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow
+    without a transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
     group = 0 if k < 6 else 1
     y, x = int(rows[k, 0]), int(rows[k, 1])
     for c in range(3):
-        sinusoids[k, c] = (
-            coefficients[group, y // 3, y % 3, c] * rows[k, 2] + coefficients[group, x // 3, x % 3, c] * rows[k, 3]
+        sinusoids[t, k, c] = (
+            coefficients[t, group, y // 3, y % 3, c] * rows[k, 2]
+            + coefficients[t, group, x // 3, x % 3, c] * rows[k, 3]
         )
-    sinusoids[k, 2] -= rows[k, 4]
-    a, b, c = sinusoids[k, 0], sinusoids[k, 1], sinusoids[k, 2]
+    sinusoids[t, k, 2] -= rows[k, 4]
+    a, b, c = sinusoids[t, k, 0], sinusoids[t, k, 1], sinusoids[t, k, 2]
     amplitude = math.sqrt(a * a + b * b)
     ratio = -c / max(amplitude, TINY)
     if amplitude > 1e-12 and abs(ratio) <= 1.0:
         a, b = a / amplitude, b / amplitude
         root = math.sqrt(1.0 - ratio * ratio)  # cos(base)
-        roots_y[2 * k], roots_x[2 * k] = ratio * a - root * b, root * a + ratio * b
-        roots_y[2 * k + 1], roots_x[2 * k + 1] = ratio * a + root * b, ratio * b - root * a
+        roots_y[t, 2 * k], roots_x[t, 2 * k] = ratio * a - root * b, root * a + ratio * b
+        roots_y[t, 2 * k + 1], roots_x[t, 2 * k + 1] = ratio * a + root * b, ratio * b - root * a
         return True
-    roots_y[2 * k], roots_x[2 * k], roots_y[2 * k + 1], roots_x[2 * k + 1] = 0.0, 1.0, 0.0, 1.0
+    roots_y[t, 2 * k], roots_x[t, 2 * k], roots_y[t, 2 * k + 1], roots_x[t, 2 * k + 1] = 0.0, 1.0, 0.0, 1.0
     return False
 
 
 @kernel(inline=True)
-def _cut(roots, has_roots, k, cuts, first, second):  # fmt: skip
-    """Sinusoid k's roots (their atan2 values roots[2k], [2k + 1]) into cuts[first] and cuts[second] as (angle
-    in [0, 2pi), k), or (0, -1) both where it has none."""
-    if has_roots[k]:
-        cuts[first, 0], cuts[second, 0] = remainder(roots[2 * k]), remainder(roots[2 * k + 1])
+def _cut(roots, has_roots, t, k, cuts, first, second):  # fmt: skip
+    """Target t's sinusoid k's roots (their atan2 values roots[t, 2k], [t, 2k + 1]) into cuts[first] and
+    cuts[second] as (angle in [0, 2pi), k), or (0, -1) both where it has none."""
+    if has_roots[t, k]:
+        cuts[first, 0], cuts[second, 0] = _root_remainder(roots[t, 2 * k]), _root_remainder(roots[t, 2 * k + 1])
         cuts[first, 1], cuts[second, 1] = k, k
     else:
         cuts[first, 0], cuts[second, 0] = 0.0, 0.0
@@ -279,9 +316,9 @@ def _length(cuts, m, n):  # fmt: skip
 
 
 @kernel(inline=True)
-def _signs_on_longest(cuts, n, sinusoids, first, last):  # fmt: skip
+def _signs_on_longest(cuts, n, sinusoids, t, first, last):  # fmt: skip
     """Where a walk over the arcs of the sorted cuts[:n] starts: the longest arc (its midpoint is at least
-    pi / n from every root), and the signs of sinusoids[first:last] there, as bits (bit k: sinusoid k > 0)."""
+    pi / n from every root), and the signs of sinusoids[t, first:last] there, as bits (bit k: sinusoid k > 0)."""
     start, longest = 0, -1.0
     for m in range(n):
         length = _length(cuts, m, n)
@@ -291,7 +328,7 @@ def _signs_on_longest(cuts, n, sinusoids, first, last):  # fmt: skip
     sin_middle, cos_middle = math.sin(middle), math.cos(middle)
     state = 0
     for k in range(first, last):
-        if sinusoids[k, 0] * sin_middle + sinusoids[k, 1] * cos_middle + sinusoids[k, 2] > 0.0:
+        if sinusoids[t, k, 0] * sin_middle + sinusoids[t, k, 1] * cos_middle + sinusoids[t, k, 2] > 0.0:
             state |= 1 << k
     return start, state
 
@@ -305,10 +342,10 @@ def _crossed(cuts, m, state):  # fmt: skip
 
 
 @kernel(inline=True)
-def _wrist_feasible_somewhere(cuts, n, sinusoids, tables):  # fmt: skip
-    """Whether the wrist's joints are within their limits on some branch at some swivel angle, from its own
+def _wrist_feasible_somewhere(cuts, n, sinusoids, t, tables):  # fmt: skip
+    """Whether target t's wrist joints are within their limits on some branch at some swivel angle, from its own
     sorted cuts[:n]: its sinusoids' signs on the longest arc, then on each next arc around the circle."""
-    start, state = _signs_on_longest(cuts, n, sinusoids, 6, 12)
+    start, state = _signs_on_longest(cuts, n, sinusoids, t, 6, 12)
     for step in range(n):
         m = (start + step) % n
         if step:
@@ -318,91 +355,16 @@ def _wrist_feasible_somewhere(cuts, n, sinusoids, tables):  # fmt: skip
     return False
 
 
-@kernel(inline=True)
-def _at_swivel(coefficients, group, sin_psi, cos_psi, out):
-    """A group's rotation A sin psi + B cos psi + C at one swivel angle, into out [3, 3]."""
-    for row in range(3):
-        for col in range(3):
-            out[row, col] = (
-                coefficients[group, row, col, 0] * sin_psi
-                + coefficients[group, row, col, 1] * cos_psi
-                + coefficients[group, row, col, 2]
-            )
-
-
-@kernel(inline=True)
-def _swivel_sinusoids(R, p, lengths, rows, eps, ref, rotation, coefficients, sinusoids, has_roots, roots_y,
-                      roots_x):  # fmt: skip
-    """The swivel parametrisation of one wrist frame (rotation R [3, 3], centre p [3], float64) in the shoulder
-    frame: each group's rotation as (sin psi, cos psi, 1) coefficients into coefficients [2, 3, 3, 3], its limit
-    sinusoids and their roots' atan2 arguments (`_limit_sinusoid`); returns the elbow angle. ref and rotation
-    are [3, 3] scratch."""
-    upper, fore = lengths[0], lengths[1]
-    distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
-    elbow = elbow_angle(distance_sq, upper, fore, eps)[0]
-
-    # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
-    # is vertical), m = u x n; the elbow circle's centre h u and radius r.
-    d = max(math.sqrt(distance_sq), TINY)
-    u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
-    n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
-    if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
-        n0, n1, n2 = -1.0 + u0 * u0, u0 * u1, u0 * u2  # (-1, 0, 0) - ((-1, 0, 0).u) u
-    norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-    n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
-    m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
-    h, r = _elbow_circle(d, upper, fore)
-    # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
-    # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
-    ref[0, 0], ref[1, 0], ref[2, 0] = (
-        (r * u0 - h * n0) / upper,
-        (r * u1 - h * n1) / upper,
-        (r * u2 - h * n2) / upper,
-    )
-    ref[0, 1], ref[1, 1], ref[2, 1] = m0, m1, m2
-    ref[0, 2], ref[1, 2], ref[2, 2] = (
-        -(h * u0 + r * n0) / upper,
-        -(h * u1 + r * n1) / upper,
-        -(h * u2 + r * n2) / upper,
-    )
-    # Rot(u, psi) ref = K ref sin psi - K K ref cos psi + (ref + K K ref) (Rodrigues, K = [u]x).
-    for j in range(3):
-        k0 = -u2 * ref[1, j] + u1 * ref[2, j]
-        k1 = u2 * ref[0, j] - u0 * ref[2, j]
-        k2 = -u1 * ref[0, j] + u0 * ref[1, j]
-        kk0, kk1, kk2 = -u2 * k1 + u1 * k2, u2 * k0 - u0 * k2, -u1 * k0 + u0 * k1
-        for i, (k, kk) in enumerate(((k0, kk0), (k1, kk1), (k2, kk2))):
-            coefficients[0, i, j, 0] = k
-            coefficients[0, i, j, 1] = -kk
-            coefficients[0, i, j, 2] = ref[i, j] + kk
-    # R47(psi) = R34^T R03(psi)^T R07 with R34^T = Ry(elbow): affine in the same basis.
-    c_e, s_e = math.cos(elbow), math.sin(elbow)
-    for c in range(3):
-        for i in range(3):
-            for j in range(3):
-                rotation[i, j] = (
-                    coefficients[0, 0, i, c] * R[0, j]
-                    + coefficients[0, 1, i, c] * R[1, j]
-                    + coefficients[0, 2, i, c] * R[2, j]
-                )  # (R03^T R07)[i, j]
-        for j in range(3):
-            coefficients[1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
-            coefficients[1, 1, j, c] = rotation[1, j]
-            coefficients[1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
-    for k in range(12):
-        has_roots[k] = _limit_sinusoid(coefficients, rows, k, sinusoids, roots_y, roots_x)
-    return elbow
-
-
 @kernel()
 def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps, source, coefficients, sinusoids,
                     has_roots, roots_y, roots_x, elbow):  # fmt: skip
     """The first pass over targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3])
     in the shoulder frame: writes, in order, the indices of the targets that pass `within_reach` (every other
-    has no solution) into `source` and returns how many; their swivel parametrisation (`_swivel_sinusoids`)
-    into coefficients [., 2, 3, 3, 3], sinusoids [., 12, 3], has_roots [., 12], roots_y and roots_x [., 24]
-    and elbow [.], in the same order. `cut_range` goes on once the roots' atan2 are taken
-    (`kinematics.srs_ik.solve_part`)."""
+    has no solution) into `source` and returns how many; their swivel parametrisation in the same order: each
+    group's rotation as (sin psi, cos psi, 1) coefficients into coefficients [., 2, 3, 3, 3], its limit
+    sinusoids and their roots' atan2 arguments (`_limit_sinusoid`) into sinusoids [., 12, 3], has_roots [., 12],
+    roots_y and roots_x [., 24], and the elbow angle into elbow [.]. `cut_range` goes on once the roots' atan2
+    are taken (`kinematics.srs_ik.solve_part`)."""
     ref, rotation = np.empty((3, 3)), np.empty((3, 3))
     R = np.empty((3, 3))
     p = np.empty(3)
@@ -415,16 +377,70 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
         if not within_reach(R, p, lengths, limits, bend, eps):
             continue
         source[count] = b
-        elbow[count] = _swivel_sinusoids(R, p, lengths, rows, eps, ref, rotation, coefficients[count], sinusoids[count],
-                                         has_roots[count], roots_y[count], roots_x[count])  # fmt: skip
+        t = count  # the target's row in the outputs
+        upper, fore = lengths[0], lengths[1]
+        distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
+        elbow_t = elbow_angle(distance_sq, upper, fore, eps)[0]
+
+        # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
+        # is vertical), m = u x n; the elbow circle's centre h u and radius r.
+        d = max(math.sqrt(distance_sq), TINY)
+        u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
+        n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
+        if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
+            n0, n1, n2 = -1.0 + u0 * u0, u0 * u1, u0 * u2  # (-1, 0, 0) - ((-1, 0, 0).u) u
+        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+        m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
+        h, r = _elbow_circle(d, upper, fore)
+        # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
+        # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
+        ref[0, 0], ref[1, 0], ref[2, 0] = (
+            (r * u0 - h * n0) / upper,
+            (r * u1 - h * n1) / upper,
+            (r * u2 - h * n2) / upper,
+        )
+        ref[0, 1], ref[1, 1], ref[2, 1] = m0, m1, m2
+        ref[0, 2], ref[1, 2], ref[2, 2] = (
+            -(h * u0 + r * n0) / upper,
+            -(h * u1 + r * n1) / upper,
+            -(h * u2 + r * n2) / upper,
+        )
+        # Rot(u, psi) ref = K ref sin psi - K K ref cos psi + (ref + K K ref) (Rodrigues, K = [u]x).
+        for j in range(3):
+            k0 = -u2 * ref[1, j] + u1 * ref[2, j]
+            k1 = u2 * ref[0, j] - u0 * ref[2, j]
+            k2 = -u1 * ref[0, j] + u0 * ref[1, j]
+            kk0, kk1, kk2 = -u2 * k1 + u1 * k2, u2 * k0 - u0 * k2, -u1 * k0 + u0 * k1
+            for i, (k, kk) in enumerate(((k0, kk0), (k1, kk1), (k2, kk2))):
+                coefficients[t, 0, i, j, 0] = k
+                coefficients[t, 0, i, j, 1] = -kk
+                coefficients[t, 0, i, j, 2] = ref[i, j] + kk
+        # R47(psi) = R34^T R03(psi)^T R07 with R34^T = Ry(elbow): affine in the same basis.
+        c_e, s_e = math.cos(elbow_t), math.sin(elbow_t)
+        for c in range(3):
+            for i in range(3):
+                for j in range(3):
+                    rotation[i, j] = (
+                        coefficients[t, 0, 0, i, c] * R[0, j]
+                        + coefficients[t, 0, 1, i, c] * R[1, j]
+                        + coefficients[t, 0, 2, i, c] * R[2, j]
+                    )  # (R03^T R07)[i, j]
+            for j in range(3):
+                coefficients[t, 1, 0, j, c] = c_e * rotation[0, j] + s_e * rotation[2, j]
+                coefficients[t, 1, 1, j, c] = rotation[1, j]
+                coefficients[t, 1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
+        for k in range(12):
+            has_roots[t, k] = _limit_sinusoid(coefficients, rows, t, k, sinusoids, roots_y, roots_x)
+        elbow[count] = elbow_t
         count += 1
     return count
 
 
 @kernel()
-def workspace():
-    """Scratch arrays for `_samples`, one set per range of targets (allocating them per target would cost more
-    than most targets' whole test)."""
+def workspace(N):
+    """Scratch arrays for `cut_range` with N solutions a target, one set per range of targets (allocating them per
+    target would cost more than most targets' whole test)."""
     return (
         np.empty((ARCS, 2)),  # the cuts: angle, owner
         np.empty(ARCS),  # the arcs' lengths
@@ -432,108 +448,9 @@ def workspace():
         np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
         np.empty(ARCS),  # each arc's share of the samples
         np.empty(ARCS),  # their running sum
-        np.empty((3, 3)),  # a group's rotation
+        np.empty(N),  # the solutions' sin(swivel)
+        np.empty(N),  # and cos(swivel)
     )
-
-
-@kernel(inline=True)
-def _samples(roots, has_roots, sinusoids, coefficients, samples, branches, tables, work, swivel, step, y, x,
-             code):  # fmt: skip
-    """One target's arcs and samples from its swivel parametrisation (`_swivel_sinusoids`, with its roots' atan2
-    values roots [24]): whether it has a feasible swivel arc. Where it has one, its N solutions (branch pairs x
-    `samples`) go into swivel and step [N], the atan2 arguments of their Euler angles into y and x [N, 7] and
-    their codes into code [N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock; `joints_range` finishes them).
-    `work` is a `workspace()`."""
-    cuts, lengths_of_arcs, ok, feasible, share, cumulative, rotation = work
-    # Cut the swivel circle where a joint meets a limit (missing roots are 0, giving empty arcs) and sort the
-    # cuts: between consecutive cuts each sinusoid keeps its sign, and with it whether a group is within its
-    # limits on a branch (`Parameters.tables`). The wrist's own cuts first: most targets that reach this far
-    # have no swivel angle at which the wrist is within its limits.
-    cuts[0, 0], cuts[0, 1] = 0.0, -1.0
-    for k in range(6, 12):
-        _cut(roots, has_roots, k, cuts, k - 5, k + 1)
-    _sort(cuts, 13)
-    if not _wrist_feasible_somewhere(cuts, 13, sinusoids, tables):
-        return False
-    for k in range(6):
-        _cut(roots, has_roots, k, cuts, 13 + k, 19 + k)
-    _sort(cuts, ARCS)
-    longest, state = _signs_on_longest(cuts, ARCS, sinusoids, 0, 12)
-    for offset in range(ARCS):
-        m = (longest + offset) % ARCS
-        if offset:
-            state = _crossed(cuts, m, state)
-        lengths_of_arcs[m] = _length(cuts, m, ARCS)
-        live = lengths_of_arcs[m] > 0.0  # not between repeated cuts (missing roots are all 0)
-        for slot in range(2):
-            ok[0, slot, m] = live and tables[0, slot, state & 63]
-            ok[1, slot, m] = live and tables[1, slot, state >> 6]
-    any_feasible = False
-    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
-        if branches[0, i] < 0 or branches[1, j] < 0:
-            continue
-        for m in range(ARCS):
-            any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
-    if not any_feasible:
-        return False
-
-    # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
-    # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
-    combo = -1
-    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
-        if branches[0, i] < 0 or branches[1, j] < 0:
-            continue
-        combo += 1
-        intervals_here, total = 0, 0.0
-        for m in range(ARCS):
-            feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
-        for m in range(ARCS):
-            if feasible[m]:
-                total += lengths_of_arcs[m]
-                if not feasible[m - 1]:  # m - 1 = -1 wraps to the last arc
-                    intervals_here += 1
-        bonus = total / max(samples - intervals_here, 1) if intervals_here < samples else 0.0
-        running = 0.0
-        for m in range(ARCS):
-            share[m] = (lengths_of_arcs[m] if feasible[m] else 0.0) + (
-                bonus if feasible[m] and not feasible[m - 1] else 0.0
-            )
-            running += share[m]
-            cumulative[m] = running
-        spacing = cumulative[ARCS - 1] / samples
-        live = total > 0.0
-        segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc: the targets grow
-        # Within an arc consecutive samples are a constant turn apart: its (sin, cos) turn the last sample's
-        # into the next one's, so that only an arc's first sample takes a sine and a cosine.
-        turning = -1  # the arc whose turn is in (sin_turn, cos_turn)
-        sin_psi, cos_psi, sin_turn, cos_turn = 0.0, 1.0, 0.0, 1.0
-        for s in range(samples):
-            n = combo * samples + s
-            target = (s + 0.5) * spacing
-            while segment < ARCS - 1 and cumulative[segment] <= target:
-                segment += 1
-            fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
-            psi = cuts[segment, 0] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
-            swivel[n] = psi
-            step[n] = spacing
-            if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                code[n] = 0
-                for k in range(ARGUMENTS):
-                    y[n, k], x[n, k] = 0.0, 0.0
-                continue
-            if segment == turning and 0.0 <= fraction <= 1.0:
-                sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
-            else:
-                sin_psi, cos_psi = math.sin(psi), math.cos(psi)
-                turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
-                sin_turn, cos_turn = math.sin(turn), math.cos(turn)
-                turning = segment if 0.0 <= fraction <= 1.0 else -1
-            _at_swivel(coefficients, 0, sin_psi, cos_psi, rotation)
-            lock = shoulder_arguments(rotation, y[n], x[n])
-            _at_swivel(coefficients, 1, sin_psi, cos_psi, rotation)
-            wrist_arguments(rotation, y[n], x[n])
-            code[n] = LIVE + (FEASIBLE if feasible[segment] else 0) + 4 * lock
-    return True
 
 
 @kernel()
@@ -544,30 +461,114 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
     order, the indices of the targets with a feasible swivel arc into `found` and returns how many; every other
     target has no solution. Their solutions' swivel angles and spacing go into swivel and step [., N] (N =
     branch pairs x `samples`): row b of [B, N] arrays where `dense` (the other rows are left as they are), else in
-    order from row 0; their atan2 arguments into y and x [., N, 7], codes into code [., N] and elbow angles into
-    elbow [.], in order (`joints_range` finishes them once the atan2 are taken)."""
-    work = workspace()
+    order from row 0; the atan2 arguments of their Euler angles into y and x [., 7, N] (`swivel_arguments`),
+    their codes into code [., N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock) and elbow angles into elbow [.],
+    in order (`joints_range` finishes them once the atan2 are taken)."""
+    cuts, lengths_of_arcs, ok, feasible, share, cumulative, sines, cosines = workspace(swivel.shape[1])
     solved = 0
-    for i in range(count):
-        b = source[i]
+    for t in range(count):
+        b = source[t]
         row = b if dense else solved
-        if _samples(roots[i], has_roots[i], sinusoids[i], coefficients[i], samples, branches, tables, work,
-                    swivel[row], step[row], y[solved], x[solved], code[solved]):  # fmt: skip
-            found[solved] = b
-            elbow[solved] = elbow[i]
-            solved += 1
+        # Cut the swivel circle where a joint meets a limit (missing roots are 0, giving empty arcs) and sort the
+        # cuts: between consecutive cuts each sinusoid keeps its sign, and with it whether a group is within its
+        # limits on a branch (`Parameters.tables`). The wrist's own cuts first: most targets that reach this far
+        # have no swivel angle at which the wrist is within its limits.
+        cuts[0, 0], cuts[0, 1] = 0.0, -1.0
+        for k in range(6, 12):
+            _cut(roots, has_roots, t, k, cuts, k - 5, k + 1)
+        _sort(cuts, 13)
+        if not _wrist_feasible_somewhere(cuts, 13, sinusoids, t, tables):
+            continue
+        for k in range(6):
+            _cut(roots, has_roots, t, k, cuts, 13 + k, 19 + k)
+        _sort(cuts, ARCS)
+        longest, state = _signs_on_longest(cuts, ARCS, sinusoids, t, 0, 12)
+        for offset in range(ARCS):
+            m = (longest + offset) % ARCS
+            if offset:
+                state = _crossed(cuts, m, state)
+            lengths_of_arcs[m] = _length(cuts, m, ARCS)
+            live = lengths_of_arcs[m] > 0.0  # not between repeated cuts (missing roots are all 0)
+            for slot in range(2):
+                ok[0, slot, m] = live and tables[0, slot, state & 63]
+                ok[1, slot, m] = live and tables[1, slot, state >> 6]
+        any_feasible = False
+        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            if branches[0, i] < 0 or branches[1, j] < 0:
+                continue
+            for m in range(ARCS):
+                any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
+        if not any_feasible:
+            continue
+
+        # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
+        # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
+        combo = -1
+        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            if branches[0, i] < 0 or branches[1, j] < 0:
+                continue
+            combo += 1
+            intervals_here, total = 0, 0.0
+            for m in range(ARCS):
+                feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
+            for m in range(ARCS):
+                if feasible[m]:
+                    total += lengths_of_arcs[m]
+                    if not feasible[m - 1]:  # m - 1 = -1 wraps to the last arc
+                        intervals_here += 1
+            bonus = total / max(samples - intervals_here, 1) if intervals_here < samples else 0.0
+            running = 0.0
+            for m in range(ARCS):
+                share[m] = (lengths_of_arcs[m] if feasible[m] else 0.0) + (
+                    bonus if feasible[m] and not feasible[m - 1] else 0.0
+                )
+                running += share[m]
+                cumulative[m] = running
+            spacing = cumulative[ARCS - 1] / samples
+            live = total > 0.0
+            segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc: the targets grow
+            # Within an arc consecutive samples are a constant turn apart: its (sin, cos) turn the last sample's
+            # into the next one's, so that only an arc's first sample takes a sine and a cosine.
+            turning = -1  # the arc whose turn is in (sin_turn, cos_turn)
+            sin_psi, cos_psi, sin_turn, cos_turn = 0.0, 1.0, 0.0, 1.0
+            for s in range(samples):
+                n = combo * samples + s
+                target = (s + 0.5) * spacing
+                while segment < ARCS - 1 and cumulative[segment] <= target:
+                    segment += 1
+                fraction = (target - (cumulative[segment] - share[segment])) / max(share[segment], TINY)
+                psi = cuts[segment, 0] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
+                swivel[row, n] = psi
+                step[row, n] = spacing
+                if not live:  # no feasible arc on this branch pair: no solution, zero configurations
+                    code[solved, n], sines[n], cosines[n] = 0, 0.0, 1.0
+                    continue
+                if segment == turning and 0.0 <= fraction <= 1.0:
+                    sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
+                else:
+                    sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+                    turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
+                    sin_turn, cos_turn = math.sin(turn), math.cos(turn)
+                    turning = segment if 0.0 <= fraction <= 1.0 else -1
+                sines[n], cosines[n] = sin_psi, cos_psi
+                code[solved, n] = LIVE + (FEASIBLE if feasible[segment] else 0)
+        swivel_arguments(coefficients, t, sines, cosines, (combo + 1) * samples, y, x, code, solved)
+        found[solved] = b
+        elbow[solved] = elbow[t]
+        solved += 1
     return solved
 
 
 @kernel()
 def joints_range(angles, code, elbow, found, count, dense, samples, signs, limits, branches, eps, q, valid):
     """The last pass (after `cut_range`): the joint values of its first `count` targets' solutions from the
-    atan2 values of their arguments (angles [., N, 7]), their codes and elbow angles, into q [., N, 7] and
+    atan2 values of their arguments (angles [., 7, N]), their codes and elbow angles, into q [., N, 7] and
     valid [., N]: row found[row] where `dense`, else row. A solution is valid where its arc is feasible and its
-    joints lie within their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero."""
+    joints lie within their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero.
+    Each step runs over one branch pair's samples at a time, so that the compiler vectorises it."""
     tolerance = 10.0 * math.pi * eps
-    elbow_low, elbow_high = limits[3, 0], limits[3, 1]
-    joints = np.empty(7)
+    euler = np.empty((7, samples))
+    inside = np.empty(samples, dtype=np.bool_)
     for row in range(count):
         out = found[row] if dense else row
         pair = -1
@@ -575,18 +576,28 @@ def joints_range(angles, code, elbow, found, count, dense, samples, signs, limit
             if branches[0, i] < 0 or branches[1, j] < 0:
                 continue
             pair += 1
-            for n in range(pair * samples, (pair + 1) * samples):
-                flags, a = code[row, n] & 3, angles[row, n]
-                if not flags & LIVE:
-                    q[out, n, :] = 0.0
-                    valid[out, n] = False
-                    continue
-                e0, e1, e2 = shoulder_angles(a, code[row, n] >> 2)
-                e0, e1, e2 = other_branch(e0, e1, e2, branches[0, i] == 1)
-                inside = _joints(e0, e1, e2, 0, signs, limits, tolerance, joints)
-                e0, e1, e2 = other_branch(a[4], a[5], a[6], branches[1, j] == 1)
-                inside = _joints(e0, e1, e2, 4, signs, limits, tolerance, joints) and inside
-                joints[3] = min(max(elbow[row], elbow_low), elbow_high)
-                for k in range(7):
-                    q[out, n, k] = joints[k]
-                valid[out, n] = inside and flags & FEASIBLE != 0
+            first = pair * samples
+            shoulder_flip, wrist_flip = branches[0, i] == 1, branches[1, j] == 1
+            for s in range(samples):
+                n = first + s
+                e0, e1, e2 = shoulder_angles(
+                    angles[row, 0, n], angles[row, 1, n], angles[row, 2, n], angles[row, 3, n], code[row, n] >> 2
+                )
+                euler[0, s], euler[1, s], euler[2, s] = other_branch(e0, e1, e2, shoulder_flip)
+                euler[4, s], euler[5, s], euler[6, s] = other_branch(
+                    angles[row, 4, n], angles[row, 5, n], angles[row, 6, n], wrist_flip
+                )
+                inside[s] = True
+            for joint in (0, 1, 2, 4, 5, 6):
+                low, high, sign = limits[joint, 0], limits[joint, 1], signs[joint]
+                for s in range(samples):
+                    wrapped = remainder(sign * euler[joint, s] - (low - tolerance)) + (low - tolerance)
+                    inside[s] = inside[s] and wrapped <= high + tolerance
+                    euler[joint, s] = min(max(wrapped, low), high)
+            bent = min(max(elbow[row], limits[3, 0]), limits[3, 1])
+            for s in range(samples):
+                n = first + s
+                live = code[row, n] & LIVE != 0
+                for joint in range(7):
+                    q[out, n, joint] = (bent if joint == 3 else euler[joint, s]) if live else 0.0
+                valid[out, n] = live and inside[s] and code[row, n] & FEASIBLE != 0

@@ -112,15 +112,21 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
     shoulder = rot_y(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_z(angles[:, 2])
     wrist = rot_z(angles[:, 0]) @ rot_x(angles[:, 1]) @ rot_y(angles[:, 2])
 
+    def euler(shoulder_R, wrist_R):
+        # Constant rotations (only C of A sin psi + B cos psi + C), at one swivel angle.
+        coefficients = np.zeros((1, 2, 3, 3, 3))
+        coefficients[0, 0, :, :, 2], coefficients[0, 1, :, :, 2] = shoulder_R, wrist_R
+        y, x = np.zeros((1, srs_kernel.ARGUMENTS, 1)), np.zeros((1, srs_kernel.ARGUMENTS, 1))
+        code = np.full((1, 1), srs_kernel.LIVE, dtype=np.int8)
+        srs_kernel.swivel_arguments(coefficients, 0, np.array([0.3]), np.array([0.9]), 1, y, x, code, 0)
+        a = np.arctan2(y, x)[0, :, 0]
+        return srs_kernel.shoulder_angles(a[0], a[1], a[2], a[3], code[0, 0] >> 2), tuple(a[4:])
+
     def shoulder_euler(r):
-        y, x = np.zeros(srs_kernel.ARGUMENTS), np.zeros(srs_kernel.ARGUMENTS)
-        lock = srs_kernel.shoulder_arguments(r, y, x)
-        return srs_kernel.shoulder_angles(np.arctan2(y, x), lock)
+        return euler(r, np.eye(3))[0]
 
     def wrist_euler(r):
-        y, x = np.zeros(srs_kernel.ARGUMENTS), np.zeros(srs_kernel.ARGUMENTS)
-        srs_kernel.wrist_arguments(r, y, x)
-        return tuple(np.arctan2(y, x)[4:])
+        return euler(np.eye(3), r)[1]
 
     for flip in (False, True):
         for R, extract, compose in (
