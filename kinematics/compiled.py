@@ -5,9 +5,14 @@ compiles them in memory instead of failing at import.
 
 Inlined kernels (`inline=True`) become part of their callers: Numba's own calls pass each array with its
 reference count (an atomic add and subtract per array per call, shared between the threads), which a call with
-some 30 arrays per target made a fifth of the human IK's time. Numba keys a cached kernel on its own file only,
-so after editing a kernel that another file's kernels call (`srs_kernel` from `srs_sums`), remove the stale
-cache (`kinematics/__pycache__/*.nbi`, `*.nbc`) before measuring."""
+some 30 arrays per target made a fifth of the human IK's time. Inlining removes those counts only where the
+inlined body has no loop: Numba's pruning of reference counts works within straight-line code, so a helper that
+takes arrays and loops still pays them per call. The hot loops (`srs_kernel`'s passes, `srs_sums.hand_frames`)
+therefore hold their per-target work in their own bodies and reach the targets' arrays by index.
+
+Numba keys a cached kernel on its own file only, so after editing a kernel that another file's kernels call
+(`srs_kernel` from `srs_sums`), remove the stale cache (`kinematics/__pycache__/*.nbi`, `*.nbc`) before
+measuring."""
 
 from __future__ import annotations
 

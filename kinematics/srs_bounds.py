@@ -34,7 +34,7 @@ from kinematics.compiled import kernel
 from kinematics.se3 import compose
 from kinematics.srs_ik import compact_rows, listed_part, parameters, run_parts, solutions_per_target, solve_part
 from kinematics.srs_kernel import reach_geometry
-from kinematics.srs_sums import listed_hand_frames
+from kinematics.srs_sums import hand_frames
 
 if TYPE_CHECKING:
     from kinematics.human import HumanArm
@@ -152,7 +152,7 @@ def solvable(
             return False
         size = stop - start
         R, p = np.empty((size, 3, 3), numpy_dtype), np.empty((size, 3), numpy_dtype)
-        listed_hand_frames(*arrays, targets[start:stop], R, p)
+        hand_frames(*arrays, targets[start:stop], R, p)
         found, q, valid, swivel, step = compact_rows(size, N, numpy_dtype)
         count = solve_part(R, p, 0, size, swivel_samples, params, False, (found, q, valid, swivel, step))
         has[start + found[:count]] = valid[:count].any(axis=1)

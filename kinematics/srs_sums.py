@@ -40,51 +40,36 @@ class TargetSums(NamedTuple):
 
 
 @kernel()
-def _product(A, B, out):
-    """out [3, 4] = the top three rows of A @ B for 4 x 4 rigid transforms, each entry summed in the order of the
-    inner index (as `kinematics.se3.compose`)."""
-    for i in range(3):
-        for j in range(4):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j] + A[i, 3] * B[3, j]
-
-
-@kernel(inline=True)
-def _hand_frame(base_T_object, object_T_palm, palm_T_hand, b, base_T_palm, base_T_hand, R, p, row):
-    """Target b's (p * K + k) hand frame `base_T_object[b // K] @ object_T_palm[b % K] @ palm_T_hand` in float64,
-    rounded into R[row] [3, 3] and p[row] [3]; base_T_palm [4, 4] (last row 0 0 0 1) and base_T_hand [3, 4] are
-    scratch."""
+def hand_frames(base_T_object, object_T_palm, palm_T_hand, targets, R, p):  # fmt: skip
+    """The hand frames `base_T_object[t // K] @ object_T_palm[t % K] @ palm_T_hand` of the targets t in
+    `targets` [M] in float64, each product's entries summed in the order of the inner index (as
+    `kinematics.se3.compose`), rounded into R [M, 3, 3] and p [M, 3] (the IK's dtype). The products are written
+    out here rather than called: a call per target with its arrays costs their reference counts' atomic
+    operations, more than the products."""
     K = object_T_palm.shape[0]
-    _product(base_T_object[b // K], object_T_palm[b % K], base_T_palm[:3])
-    _product(base_T_palm, palm_T_hand, base_T_hand)
-    for i in range(3):
-        p[row, i] = base_T_hand[i, 3]
-        for j in range(3):
-            R[row, i, j] = base_T_hand[i, j]
-
-
-@kernel()
-def _frame_scratch():
-    """`_hand_frame`'s scratch: base_T_palm [4, 4] with its last row set, base_T_hand [3, 4]."""
-    base_T_palm = np.empty((4, 4))
-    base_T_palm[3, 0], base_T_palm[3, 1], base_T_palm[3, 2], base_T_palm[3, 3] = 0.0, 0.0, 0.0, 1.0
-    return base_T_palm, np.empty((3, 4))
-
-
-@kernel()
-def hand_frames(base_T_object, object_T_palm, palm_T_hand, start, stop, R, p):  # fmt: skip
-    """The hand frames (`_hand_frame`) of targets `start:stop` into R [stop - start, 3, 3] and p [stop - start,
-    3] (the IK's dtype)."""
-    base_T_palm, base_T_hand = _frame_scratch()
-    for b in range(start, stop):
-        _hand_frame(base_T_object, object_T_palm, palm_T_hand, b, base_T_palm, base_T_hand, R, p, b - start)
-
-
-@kernel()
-def listed_hand_frames(base_T_object, object_T_palm, palm_T_hand, targets, R, p):  # fmt: skip
-    """The hand frames (`_hand_frame`) of the targets `targets` [M] into R [M, 3, 3] and p [M, 3]."""
-    base_T_palm, base_T_hand = _frame_scratch()
+    base_T_palm = np.empty((3, 4))
     for row in range(targets.shape[0]):
-        _hand_frame(base_T_object, object_T_palm, palm_T_hand, targets[row], base_T_palm, base_T_hand, R, p, row)
+        pose, grasp = targets[row] // K, targets[row] % K
+        for i in range(3):
+            for j in range(4):
+                base_T_palm[i, j] = (
+                    base_T_object[pose, i, 0] * object_T_palm[grasp, 0, j]
+                    + base_T_object[pose, i, 1] * object_T_palm[grasp, 1, j]
+                    + base_T_object[pose, i, 2] * object_T_palm[grasp, 2, j]
+                    + base_T_object[pose, i, 3] * object_T_palm[grasp, 3, j]
+                )
+        for i in range(3):
+            for j in range(4):
+                entry = (
+                    base_T_palm[i, 0] * palm_T_hand[0, j]
+                    + base_T_palm[i, 1] * palm_T_hand[1, j]
+                    + base_T_palm[i, 2] * palm_T_hand[2, j]
+                    + base_T_palm[i, 3] * palm_T_hand[3, j]
+                )
+                if j == 3:
+                    p[row, i] = entry
+                else:
+                    R[row, i, j] = entry
 
 
 @kernel()
@@ -186,7 +171,7 @@ def target_sums(
             return False
         start, stop, size = targets.start + offset, targets.start + end, end - offset
         R, p = np.empty((size, 3, 3), inputs.dtype), np.empty((size, 3), inputs.dtype)
-        hand_frames(*inputs.frames, start, stop, R, p)
+        hand_frames(*inputs.frames, np.arange(start, stop), R, p)
         _solve_and_sum(inputs, R, p, start, stop, swivel_samples, cost[2], lam, out)
         return True
 
@@ -213,7 +198,7 @@ def listed_target_sums(
         if cancelled is not None and cancelled():
             return False
         R, p = np.empty((stop - start, 3, 3), inputs.dtype), np.empty((stop - start, 3), inputs.dtype)
-        listed_hand_frames(*inputs.frames, targets[start:stop], R, p)
+        hand_frames(*inputs.frames, targets[start:stop], R, p)
         _solve_and_sum(inputs, R, p, start, stop, swivel_samples, cost[2], lam, out)
         return True
 

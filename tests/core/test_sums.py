@@ -115,7 +115,7 @@ def test_a_deadline_that_passes_midway_stops_the_sums_at_the_next_part(monkeypat
     ran, reads, kernel = [], itertools.count(), srs_sums.hand_frames
 
     def counted(*args):
-        ran.append(args[3])  # the part's first target
+        ran.append(int(args[3][0]))  # the part's first target
         return kernel(*args)
 
     monkeypatch.setattr(srs_sums, "hand_frames", counted)

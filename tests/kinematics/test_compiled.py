@@ -76,7 +76,7 @@ from service.core import bounds, metrics
 from service.runtime.planning import compile_planner
 compile_planner()
 kernels = (bounds._by_bound, bounds._pick, bounds._mark, metrics._free_sums, srs_bounds.bound_range,
-           srs_sums.listed_hand_frames, srs_sums.solution_sums, capsule_bounds.least_gaps, chain.chain_frames)
+           srs_sums.hand_frames, srs_sums.solution_sums, capsule_bounds.least_gaps, chain.chain_frames)
 print(*(min(len(kernel.signatures), 1) for kernel in kernels))
 """
 
