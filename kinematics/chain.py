@@ -22,14 +22,16 @@ from kinematics.se3 import check_configurations, invert
 def chain_frames(q, parent_T_frame, joint, axes, out):  # fmt: skip
     """Every frame's pose in the root into out [B, F, 4, 4] for configurations q [B, dof] (float64): frame f is
     `parent_T_frame[f]` [F, 4, 4] (its pose at q = 0 in the frame before it) turned by joint `joint[f]` (-1:
-    fixed) about its unit axis `axes[joint[f]]` [dof, 3]."""
+    fixed) about its unit axis `axes[joint[f]]` [dof, 3]. The arrays are read by index, not through views of a
+    frame (each view costs its reference count's atomic operations, `kinematics.compiled`)."""
     L, R = np.empty((3, 4)), np.empty((3, 3))  # L: parent_T_frame[f] @ [R(axis, q), 0; 0, 1]
     for b in range(q.shape[0]):
         for f in range(parent_T_frame.shape[0]):
-            S = parent_T_frame[f]
             j = joint[f]
             if j < 0:
-                L[:, :] = S[:3, :]
+                for r in range(3):
+                    for k in range(4):
+                        L[r, k] = parent_T_frame[f, r, k]
             else:
                 x, y, z = axes[j, 0], axes[j, 1], axes[j, 2]
                 c, s = math.cos(q[b, j]), math.sin(q[b, j])
@@ -39,18 +41,26 @@ def chain_frames(q, parent_T_frame, joint, axes, out):  # fmt: skip
                 R[2, 0], R[2, 1], R[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
                 for r in range(3):
                     for k in range(3):
-                        L[r, k] = S[r, 0] * R[0, k] + S[r, 1] * R[1, k] + S[r, 2] * R[2, k]
-                    L[r, 3] = S[r, 3]
-            T = out[b, f]
+                        L[r, k] = (
+                            parent_T_frame[f, r, 0] * R[0, k]
+                            + parent_T_frame[f, r, 1] * R[1, k]
+                            + parent_T_frame[f, r, 2] * R[2, k]
+                        )
+                    L[r, 3] = parent_T_frame[f, r, 3]
             if f == 0:
-                T[:3, :] = L
-            else:
-                P = out[b, f - 1]
                 for r in range(3):
                     for k in range(4):
-                        T[r, k] = P[r, 0] * L[0, k] + P[r, 1] * L[1, k] + P[r, 2] * L[2, k]
-                    T[r, 3] += P[r, 3]  # the parent's origin
-            T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+                        out[b, f, r, k] = L[r, k]
+            else:
+                for r in range(3):
+                    for k in range(4):
+                        out[b, f, r, k] = (
+                            out[b, f - 1, r, 0] * L[0, k]
+                            + out[b, f - 1, r, 1] * L[1, k]
+                            + out[b, f - 1, r, 2] * L[2, k]
+                        )
+                    out[b, f, r, 3] += out[b, f - 1, r, 3]  # the parent's origin
+            out[b, f, 3, 0], out[b, f, 3, 1], out[b, f, 3, 2], out[b, f, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 def kinematic_urdf(urdf: str) -> bytes:
