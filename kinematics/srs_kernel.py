@@ -530,7 +530,7 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
             # Within an arc consecutive samples are a constant turn apart: its (sin, cos) turn the last sample's
             # into the next one's, so that only an arc's first sample takes a sine and a cosine.
             turning = -1  # the arc whose turn is in (sin_turn, cos_turn)
-            sin_psi, cos_psi, sin_turn, cos_turn = 0.0, 1.0, 0.0, 1.0
+            sin_psi, cos_psi, turn, sin_turn, cos_turn = 0.0, 1.0, 0.0, 0.0, 1.0
             for s in range(samples):
                 n = combo * samples + s
                 target = (s + 0.5) * spacing
@@ -547,8 +547,10 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                     sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
                 else:
                     sin_psi, cos_psi = math.sin(psi), math.cos(psi)
-                    turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
-                    sin_turn, cos_turn = math.sin(turn), math.cos(turn)
+                    arc_turn = spacing * lengths_of_arcs[segment] / max(share[segment], TINY)
+                    if arc_turn != turn:  # most arcs after an interval's first turn by the spacing, as the last did
+                        turn = arc_turn
+                        sin_turn, cos_turn = math.sin(turn), math.cos(turn)
                     turning = segment if 0.0 <= fraction <= 1.0 else -1
                 sines[n], cosines[n] = sin_psi, cos_psi
                 code[solved, n] = LIVE + (FEASIBLE if feasible[segment] else 0)
