@@ -289,8 +289,8 @@ def solve_part(
     """Solve targets `start:stop` of wrist frames (rotations [B, 3, 3], centres [B, 3]) into out = (found, q,
     valid, swivel, step) as the passes of `kinematics.srs_kernel` write them, and return how many have a feasible
     arc: `sinusoids_range`, the atan2 of the limit sinusoids' roots in one NumPy call (vectorised, several
-    times faster than the kernel's own scalar atan2), `cut_range`, the atan2 of every solution's Euler angles in
-    another, and `joints_range`."""
+    times faster than the kernel's own scalar atan2), `cut_range`, the atan2 of the Euler angles of every solution
+    on a branch pair with a feasible arc in another, and `joints_range`."""
     found, q, valid, swivel, step = out
     size, N = stop - start, valid.shape[1]
     source, elbow = np.empty(size, np.int64), np.empty(size)
@@ -300,12 +300,14 @@ def solve_part(
                               parameters.bend, parameters.eps, source, coefficients, sinusoids, has_roots, roots_y,
                               roots_x, elbow)  # fmt: skip
     roots = np.arctan2(roots_y[:reached], roots_x[:reached], out=roots_y[:reached])
-    y, x = np.empty((reached, ARGUMENTS, N)), np.empty((reached, ARGUMENTS, N))
-    code = np.empty((reached, N), dtype=np.int8)
-    count = cut_range(roots, has_roots, sinusoids, coefficients, source, reached, samples, parameters.branches,
-                      parameters.tables, dense, found, swivel, step, y, x, code, elbow)  # fmt: skip
-    angles = np.arctan2(y[:count], x[:count], out=y[:count])
-    joints_range(angles, code, elbow, found, count, dense, samples, parameters.signs, parameters.limits,
+    pairs = N // samples
+    y, x = np.empty((reached * pairs, ARGUMENTS, samples)), np.empty((reached * pairs, ARGUMENTS, samples))
+    code, block_of = np.empty((reached, N), dtype=np.int8), np.empty((reached, pairs), dtype=np.int64)
+    count, blocks = cut_range(roots, has_roots, sinusoids, coefficients, source, reached, samples,
+                              parameters.branches, parameters.tables, dense, found, swivel, step, y, x, block_of, code,
+                              elbow)  # fmt: skip
+    angles = np.arctan2(y[:blocks], x[:blocks], out=y[:blocks])
+    joints_range(angles, code, block_of, elbow, found, count, dense, samples, parameters.signs, parameters.limits,
                  parameters.branches, parameters.eps, q, valid)  # fmt: skip
     return count
 

@@ -69,13 +69,13 @@ def _root_remainder(angle: float) -> float:
 
 
 @kernel(inline=True)
-def swivel_arguments(coefficients, t, sines, cosines, N, y, x, code, row):
-    """The atan2 arguments y and x [7, N] of the Euler angles of N solutions at their swivel angles' (sin, cos)
-    (sines, cosines [N]): [0:4] the shoulder's Y-X-Z angles (`shoulder_angles`), [4:7] the wrist's Z-X-Y angles
-    with cos(b) >= 0; and, in code [N], 4 x which of the shoulder's Euler sums to keep at its gimbal lock
-    (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere) added to its codes that are not 0. Each group's rotation is A
-    sin psi + B cos psi + C (coefficients [2, 3, 3, 3]). The loops run over the solutions with the coefficients
-    in scalars, so that the compiler vectorises them."""
+def swivel_arguments(coefficients, t, sines, cosines, N, y, x, block, code, row, first):
+    """The atan2 arguments y and x [block] (7, N) of the Euler angles of target t's N solutions at their swivel
+    angles' (sin, cos) (sines, cosines [N]): [0:4] the shoulder's Y-X-Z angles (`shoulder_angles`), [4:7] the
+    wrist's Z-X-Y angles with cos(b) >= 0; and, in code [row, first:first + N], 4 x which of the shoulder's Euler
+    sums to keep at its gimbal lock (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere) added to its codes that are
+    not 0. Each group's rotation is A sin psi + B cos psi + C (coefficients [t] (2, 3, 3, 3)). The loops run over
+    the solutions with the coefficients in scalars, so that the compiler vectorises them."""
     a00, b00, c00 = coefficients[t, 0, 0, 0, 0], coefficients[t, 0, 0, 0, 1], coefficients[t, 0, 0, 0, 2]
     a01, b01, c01 = coefficients[t, 0, 0, 1, 0], coefficients[t, 0, 0, 1, 1], coefficients[t, 0, 0, 1, 2]
     a10, b10, c10 = coefficients[t, 0, 1, 0, 0], coefficients[t, 0, 1, 0, 1], coefficients[t, 0, 1, 0, 2]
@@ -92,10 +92,10 @@ def swivel_arguments(coefficients, t, sines, cosines, N, y, x, code, row):
         r12 = a12 * sin_psi + b12 * cos_psi + c12
         r20 = a20 * sin_psi + b20 * cos_psi + c20
         r21 = a21 * sin_psi + b21 * cos_psi + c21
-        y[row, 0, n], x[row, 0, n] = r01 - r20, r00 + r21  # (1 + sin beta) (cos, sin)(alpha - gamma)
-        y[row, 1, n], x[row, 1, n] = -(r01 + r20), r00 - r21  # (1 - sin beta) (cos, sin)(alpha + gamma)
-        y[row, 2, n], x[row, 2, n] = r10, r11  # cos(beta) (sin, cos)(gamma)
-        y[row, 3, n], x[row, 3, n] = -r12, math.sqrt(r10 * r10 + r11 * r11)  # (sin, |cos|)(beta)
+        y[block, 0, n], x[block, 0, n] = r01 - r20, r00 + r21  # (1 + sin beta) (cos, sin)(alpha - gamma)
+        y[block, 1, n], x[block, 1, n] = -(r01 + r20), r00 - r21  # (1 - sin beta) (cos, sin)(alpha + gamma)
+        y[block, 2, n], x[block, 2, n] = r10, r11  # cos(beta) (sin, cos)(gamma)
+        y[block, 3, n], x[block, 3, n] = -r12, math.sqrt(r10 * r10 + r11 * r11)  # (sin, |cos|)(beta)
     a01, b01, c01 = coefficients[t, 1, 0, 1, 0], coefficients[t, 1, 0, 1, 1], coefficients[t, 1, 0, 1, 2]
     a11, b11, c11 = coefficients[t, 1, 1, 1, 0], coefficients[t, 1, 1, 1, 1], coefficients[t, 1, 1, 1, 2]
     a20, b20, c20 = coefficients[t, 1, 2, 0, 0], coefficients[t, 1, 2, 0, 1], coefficients[t, 1, 2, 0, 2]
@@ -105,12 +105,12 @@ def swivel_arguments(coefficients, t, sines, cosines, N, y, x, code, row):
         sin_psi, cos_psi = sines[n], cosines[n]
         r01 = a01 * sin_psi + b01 * cos_psi + c01
         r11 = a11 * sin_psi + b11 * cos_psi + c11
-        y[row, 4, n], x[row, 4, n] = -r01, r11
-        y[row, 5, n], x[row, 5, n] = a21 * sin_psi + b21 * cos_psi + c21, math.sqrt(r01 * r01 + r11 * r11)
-        y[row, 6, n], x[row, 6, n] = -(a20 * sin_psi + b20 * cos_psi + c20), a22 * sin_psi + b22 * cos_psi + c22
+        y[block, 4, n], x[block, 4, n] = -r01, r11
+        y[block, 5, n], x[block, 5, n] = a21 * sin_psi + b21 * cos_psi + c21, math.sqrt(r01 * r01 + r11 * r11)
+        y[block, 6, n], x[block, 6, n] = -(a20 * sin_psi + b20 * cos_psi + c20), a22 * sin_psi + b22 * cos_psi + c22
     for n in range(N):  # exactly at the lock: cos(beta)^2 == 0
-        if code[row, n] and y[row, 2, n] * y[row, 2, n] + x[row, 2, n] * x[row, 2, n] < 1e-12:
-            code[row, n] += 4 * (LOCK_TOTAL if y[row, 3, n] > 0.0 else LOCK_DIFFERENCE)
+        if code[row, first + n] and y[block, 2, n] * y[block, 2, n] + x[block, 2, n] * x[block, 2, n] < 1e-12:
+            code[row, first + n] += 4 * (LOCK_TOTAL if y[block, 3, n] > 0.0 else LOCK_DIFFERENCE)
 
 
 @kernel(inline=True)
@@ -310,6 +310,22 @@ def _sort(cuts, n):  # fmt: skip
 
 
 @kernel(inline=True)
+def _merge(cuts, n, extra, m):  # fmt: skip
+    """Merge the sorted rows extra[:m] into the sorted cuts[:n], in place into cuts[:n + m], rows of cuts first
+    on a tie: the order that `_sort` gives cuts[:n] followed by extra[:m], at a few steps a row."""
+    i, j = n - 1, m - 1
+    for w in range(n + m - 1, -1, -1):
+        if j < 0:  # the rest of cuts is in place
+            break
+        if i >= 0 and cuts[i, 0] > extra[j, 0]:
+            cuts[w, 0], cuts[w, 1] = cuts[i, 0], cuts[i, 1]
+            i -= 1
+        else:
+            cuts[w, 0], cuts[w, 1] = extra[j, 0], extra[j, 1]
+            j -= 1
+
+
+@kernel(inline=True)
 def _length(cuts, m, n):  # fmt: skip
     """The length of arc m between the sorted cuts[:n] (cuts[0] at 0; the last arc ends at 2pi)."""
     return (cuts[m + 1, 0] if m + 1 < n else TWO_PI) - cuts[m, 0]
@@ -438,34 +454,37 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
 
 
 @kernel()
-def workspace(N):
-    """Scratch arrays for `cut_range` with N solutions a target, one set per range of targets (allocating them per
-    target would cost more than most targets' whole test)."""
+def workspace(samples):
+    """Scratch arrays for `cut_range` with `samples` solutions a branch pair, one set per range of targets
+    (allocating them per target would cost more than most targets' whole test)."""
     return (
         np.empty((ARCS, 2)),  # the cuts: angle, owner
+        np.empty((ARCS - 13, 2)),  # the shoulder's cuts, before they are merged into the wrist's
         np.empty(ARCS),  # the arcs' lengths
         np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
         np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
         np.empty(ARCS),  # each arc's share of the samples
         np.empty(ARCS),  # their running sum
-        np.empty(N),  # the solutions' sin(swivel)
-        np.empty(N),  # and cos(swivel)
+        np.empty(samples),  # a branch pair's solutions' sin(swivel)
+        np.empty(samples),  # and cos(swivel)
     )
 
 
 @kernel()
 def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples, branches, tables, dense, found,
-              swivel, step, y, x, code, elbow):  # fmt: skip
+              swivel, step, y, x, block_of, code, elbow):  # fmt: skip
     """The second pass, over the first `count` targets of `sinusoids_range` (its source, sinusoids,
     coefficients, has_roots and elbow [.], in place) with the atan2 values of their roots [., 24]: writes, in
     order, the indices of the targets with a feasible swivel arc into `found` and returns how many; every other
     target has no solution. Their solutions' swivel angles and spacing go into swivel and step [., N] (N =
     branch pairs x `samples`): row b of [B, N] arrays where `dense` (the other rows are left as they are), else in
-    order from row 0; the atan2 arguments of their Euler angles into y and x [., 7, N] (`swivel_arguments`),
-    their codes into code [., N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock) and elbow angles into elbow [.],
-    in order (`joints_range` finishes them once the atan2 are taken)."""
-    cuts, lengths_of_arcs, ok, feasible, share, cumulative, sines, cosines = workspace(swivel.shape[1])
-    solved = 0
+    order from row 0; their codes into code [., N] (`LIVE`, `FEASIBLE`, 4 x the shoulder's lock) and elbow angles
+    into elbow [.], in order; the atan2 arguments of their Euler angles (`swivel_arguments`) into y and x [.,
+    7, samples], one block for each of their branch pairs with a feasible arc, and each pair's block into
+    block_of [., pairs] (-1 for the others: they have no solution). Returns (targets, blocks) written
+    (`joints_range` finishes them once the atan2 are taken, on the blocks only)."""
+    cuts, shoulder_cuts, lengths_of_arcs, ok, feasible, share, cumulative, sines, cosines = workspace(samples)
+    solved, blocks = 0, 0
     for t in range(count):
         b = source[t]
         row = b if dense else solved
@@ -480,8 +499,9 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
         if not _wrist_feasible_somewhere(cuts, 13, sinusoids, t, tables):
             continue
         for k in range(6):
-            _cut(roots, has_roots, t, k, cuts, 13 + k, 19 + k)
-        _sort(cuts, ARCS)
+            _cut(roots, has_roots, t, k, shoulder_cuts, k, 6 + k)
+        _sort(shoulder_cuts, ARCS - 13)
+        _merge(cuts, 13, shoulder_cuts, ARCS - 13)
         longest, state = _signs_on_longest(cuts, ARCS, sinusoids, t, 0, 12)
         for offset in range(ARCS):
             m = (longest + offset) % ARCS
@@ -541,7 +561,7 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                 swivel[row, n] = psi
                 step[row, n] = spacing
                 if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                    code[solved, n], sines[n], cosines[n] = 0, 0.0, 1.0
+                    code[solved, n] = 0
                     continue
                 if segment == turning and 0.0 <= fraction <= 1.0:
                     sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
@@ -552,22 +572,27 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                         turn = arc_turn
                         sin_turn, cos_turn = math.sin(turn), math.cos(turn)
                     turning = segment if 0.0 <= fraction <= 1.0 else -1
-                sines[n], cosines[n] = sin_psi, cos_psi
+                sines[s], cosines[s] = sin_psi, cos_psi
                 code[solved, n] = LIVE + (FEASIBLE if feasible[segment] else 0)
-        swivel_arguments(coefficients, t, sines, cosines, (combo + 1) * samples, y, x, code, solved)
+            block_of[solved, combo] = blocks if live else -1
+            if live:
+                swivel_arguments(coefficients, t, sines, cosines, samples, y, x, blocks, code, solved, combo * samples)
+                blocks += 1
         found[solved] = b
         elbow[solved] = elbow[t]
         solved += 1
-    return solved
+    return solved, blocks
 
 
 @kernel()
-def joints_range(angles, code, elbow, found, count, dense, samples, signs, limits, branches, eps, q, valid):
+def joints_range(angles, code, block_of, elbow, found, count, dense, samples, signs, limits, branches, eps, q,
+                 valid):  # fmt: skip
     """The last pass (after `cut_range`): the joint values of its first `count` targets' solutions from the
-    atan2 values of their arguments (angles [., 7, N]), their codes and elbow angles, into q [., N, 7] and
-    valid [., N]: row found[row] where `dense`, else row. A solution is valid where its arc is feasible and its
-    joints lie within their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero.
-    Each step runs over one branch pair's samples at a time, so that the compiler vectorises it."""
+    atan2 values of their arguments (angles [., 7, samples], a block per live branch pair: block_of [., pairs],
+    -1 for a pair without a feasible arc), their codes and elbow angles, into q [., N, 7] and valid [., N]: row
+    found[row] where `dense`, else row. A solution is valid where its arc is feasible and its joints lie within
+    their limits (up to 10 pi eps); where its branch pair has no feasible arc, it is zero. Each step runs over
+    one branch pair's samples at a time, so that the compiler vectorises it."""
     tolerance = 10.0 * math.pi * eps
     euler = np.empty((7, samples))
     inside = np.empty(samples, dtype=np.bool_)
@@ -578,16 +603,22 @@ def joints_range(angles, code, elbow, found, count, dense, samples, signs, limit
             if branches[0, i] < 0 or branches[1, j] < 0:
                 continue
             pair += 1
-            first = pair * samples
+            first, block = pair * samples, block_of[row, pair]
+            if block < 0:
+                for n in range(first, first + samples):
+                    for joint in range(7):
+                        q[out, n, joint] = 0.0
+                    valid[out, n] = False
+                continue
             shoulder_flip, wrist_flip = branches[0, i] == 1, branches[1, j] == 1
             for s in range(samples):
-                n = first + s
                 e0, e1, e2 = shoulder_angles(
-                    angles[row, 0, n], angles[row, 1, n], angles[row, 2, n], angles[row, 3, n], code[row, n] >> 2
-                )
+                    angles[block, 0, s], angles[block, 1, s], angles[block, 2, s], angles[block, 3, s],
+                    code[row, first + s] >> 2,
+                )  # fmt: skip
                 euler[0, s], euler[1, s], euler[2, s] = other_branch(e0, e1, e2, shoulder_flip)
                 euler[4, s], euler[5, s], euler[6, s] = other_branch(
-                    angles[row, 4, n], angles[row, 5, n], angles[row, 6, n], wrist_flip
+                    angles[block, 4, s], angles[block, 5, s], angles[block, 6, s], wrist_flip
                 )
                 inside[s] = True
             for joint in (0, 1, 2, 4, 5, 6):
@@ -599,7 +630,6 @@ def joints_range(angles, code, elbow, found, count, dense, samples, signs, limit
             bent = min(max(elbow[row], limits[3, 0]), limits[3, 1])
             for s in range(samples):
                 n = first + s
-                live = code[row, n] & LIVE != 0
                 for joint in range(7):
-                    q[out, n, joint] = (bent if joint == 3 else euler[joint, s]) if live else 0.0
-                valid[out, n] = live and inside[s] and code[row, n] & FEASIBLE != 0
+                    q[out, n, joint] = bent if joint == 3 else euler[joint, s]
+                valid[out, n] = inside[s] and code[row, n] & FEASIBLE != 0

@@ -118,7 +118,7 @@ def test_euler_extraction_is_exact_on_both_branches_and_at_the_lock():
         coefficients[0, 0, :, :, 2], coefficients[0, 1, :, :, 2] = shoulder_R, wrist_R
         y, x = np.zeros((1, srs_kernel.ARGUMENTS, 1)), np.zeros((1, srs_kernel.ARGUMENTS, 1))
         code = np.full((1, 1), srs_kernel.LIVE, dtype=np.int8)
-        srs_kernel.swivel_arguments(coefficients, 0, np.array([0.3]), np.array([0.9]), 1, y, x, code, 0)
+        srs_kernel.swivel_arguments(coefficients, 0, np.array([0.3]), np.array([0.9]), 1, y, x, 0, code, 0, 0)
         a = np.arctan2(y, x)[0, :, 0]
         return srs_kernel.shoulder_angles(a[0], a[1], a[2], a[3], code[0, 0] >> 2), tuple(a[4:])
 
