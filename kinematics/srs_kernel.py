@@ -390,17 +390,18 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
             p[i] = p_all[b, i]
             for j in range(3):
                 R[i, j] = R_all[b, i, j]
-        if not within_reach(R, p, lengths, limits, bend, eps):
+        # `within_reach`, keeping what it measured: the elbow angle, the shoulder-wrist distance d and the elbow
+        # circle's centre distance h and radius r.
+        passes, elbow_t, d, h, r, _ = reach_geometry(R[0, 2], R[1, 2], R[2, 2], p[0], p[1], p[2], lengths, limits,
+                                                      bend, eps, 0.0)  # fmt: skip
+        if not passes:
             continue
         source[count] = b
         t = count  # the target's row in the outputs
-        upper, fore = lengths[0], lengths[1]
-        distance_sq = p[0] * p[0] + p[1] * p[1] + p[2] * p[2]
-        elbow_t = elbow_angle(distance_sq, upper, fore, eps)[0]
+        upper = lengths[0]
 
         # The swivel circle: u along shoulder -> wrist, n world-down projected off it (backwards where the line
         # is vertical), m = u x n; the elbow circle's centre h u and radius r.
-        d = max(math.sqrt(distance_sq), TINY)
         u0, u1, u2 = p[0] / d, p[1] / d, p[2] / d
         n0, n1, n2 = u2 * u0, u2 * u1, -1.0 + u2 * u2  # (0, 0, -1) - ((0, 0, -1).u) u
         if math.sqrt(n0 * n0 + n1 * n1 + n2 * n2) < 1e-6:
@@ -408,7 +409,6 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
         norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
         n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
         m0, m1, m2 = u1 * n2 - u2 * n1, u2 * n0 - u0 * n2, u0 * n1 - u1 * n0
-        h, r = _elbow_circle(d, upper, fore)
         # The shoulder rotation at psi = 0 has columns (toward the wrist, m, -upper arm direction): in the
         # upper-arm frame the arm hangs along -z, the wrist is forwards and the elbow flexes about -y.
         ref[0, 0], ref[1, 0], ref[2, 0] = (
@@ -461,7 +461,7 @@ def workspace(samples):
         np.empty((ARCS, 2)),  # the cuts: angle, owner
         np.empty((ARCS - 13, 2)),  # the shoulder's cuts, before they are merged into the wrist's
         np.empty(ARCS),  # the arcs' lengths
-        np.empty((2, 2, ARCS), dtype=np.bool_),  # each group's and branch's feasibility per arc
+        np.empty(ARCS, dtype=np.int64),  # the branch pairs feasible on each arc, as bits
         np.empty(ARCS, dtype=np.bool_),  # a branch pair's feasibility per arc
         np.empty(ARCS),  # each arc's share of the samples
         np.empty(ARCS),  # their running sum
@@ -483,7 +483,12 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
     7, samples], one block for each of their branch pairs with a feasible arc, and each pair's block into
     block_of [., pairs] (-1 for the others: they have no solution). Returns (targets, blocks) written
     (`joints_range` finishes them once the atan2 are taken, on the blocks only)."""
-    cuts, shoulder_cuts, lengths_of_arcs, ok, feasible, share, cumulative, sines, cosines = workspace(samples)
+    cuts, shoulder_cuts, lengths_of_arcs, pairs_on, feasible, share, cumulative, sines, cosines = workspace(samples)
+    pair_slots, pairs = np.empty((4, 2), dtype=np.int64), 0  # the branch pairs the limits allow: slots (i, j)
+    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        if branches[0, i] >= 0 and branches[1, j] >= 0:
+            pair_slots[pairs, 0], pair_slots[pairs, 1] = i, j
+            pairs += 1
     solved, blocks = 0, 0
     for t in range(count):
         b = source[t]
@@ -503,34 +508,30 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
         _sort(shoulder_cuts, ARCS - 13)
         _merge(cuts, 13, shoulder_cuts, ARCS - 13)
         longest, state = _signs_on_longest(cuts, ARCS, sinusoids, t, 0, 12)
+        any_on = 0
         for offset in range(ARCS):
             m = (longest + offset) % ARCS
             if offset:
                 state = _crossed(cuts, m, state)
             lengths_of_arcs[m] = _length(cuts, m, ARCS)
-            live = lengths_of_arcs[m] > 0.0  # not between repeated cuts (missing roots are all 0)
-            for slot in range(2):
-                ok[0, slot, m] = live and tables[0, slot, state & 63]
-                ok[1, slot, m] = live and tables[1, slot, state >> 6]
-        any_feasible = False
-        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
-            if branches[0, i] < 0 or branches[1, j] < 0:
-                continue
-            for m in range(ARCS):
-                any_feasible = any_feasible or (ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0)
-        if not any_feasible:
+            # Which branch pairs are feasible on the arc, as bits (bit c: pair c of `pair_slots`); none where it
+            # lies between repeated cuts (missing roots are all 0).
+            on = 0
+            if lengths_of_arcs[m] > 0.0:
+                for c in range(pairs):
+                    if tables[0, pair_slots[c, 0], state & 63] and tables[1, pair_slots[c, 1], state >> 6]:
+                        on |= 1 << c
+            pairs_on[m] = on
+            any_on |= on
+        if not any_on:
             continue
 
         # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
         # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
-        combo = -1
-        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
-            if branches[0, i] < 0 or branches[1, j] < 0:
-                continue
-            combo += 1
+        for combo in range(pairs):
             intervals_here, total = 0, 0.0
             for m in range(ARCS):
-                feasible[m] = ok[0, i, m] and ok[1, j, m] and lengths_of_arcs[m] > 0.0
+                feasible[m] = pairs_on[m] >> combo & 1 != 0
             for m in range(ARCS):
                 if feasible[m]:
                     total += lengths_of_arcs[m]
