@@ -3,7 +3,7 @@ reaches it, and, for listed targets, whether they have any solution (what the pl
 `service.core.bounds`, prunes with).
 
 A target (object pose p, grasp k) puts the wrist at `c = base_T_object[p] @ object_T_hand[k]` (its centre and
-the hand's z axis; the hand's direction g is -z). It has no solution unless it passes `within_reach`'s two tests
+the hand's z axis; the hand's direction g is -z). It has no solution unless it passes `reach_geometry`'s two tests
 (here with some slack: the frames are not rounded to the IK's dtype, so a target the IK reaches always passes;
 its bound is inf where it fails). The bound comes from three terms of `C(q)^2 / scale^2 = sum_i w_i (q_i -
 rest_i)^2`, each at least its least value over the swivel circle:
@@ -15,7 +15,7 @@ rest_i)^2`, each at least its least value over the swivel circle:
   its own angle, so theta <= |dq1| + |dq2| and `w1 dq1^2 + w2 dq2^2 >= min(w1, w2) theta^2 / 2`;
 - where the wrist rests straight (rest q6 = q7 = 0), the hand's angle phi to the forearm has
   `cos phi = cos q6 cos q7`, so `q6^2 + q7^2 >= phi^2`, and cos phi is at most the closest approach over the
-  swivel circle (`within_reach`'s hand-bend test).
+  swivel circle (`reach_geometry`'s hand-bend test).
 
 Each angle enters as `2 (1 - cos)`, which is at most its square, so no inverse cosine is taken. The bound is
 lowered by `MARGIN` (cost units) for the IK's rounding of its frames and its clamping into the limits.
@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 # Cost units (C(q) is 4-20 for the planner's targets): the unrounded frames' geometry differs from the IK's
 # float32 frames' by ~1e-7, by ~1e-3 rad where the arm is straight (the elbow's angle is a square root there).
 MARGIN = 0.05
-SLACK = 1e-3  # added to `within_reach`'s tolerances (squared metres, radians, cosine), for the same reason
+SLACK = 1e-3  # added to `reach_geometry`'s tolerances (squared metres, radians, cosine), for the same reason
 
 
 @kernel()

@@ -160,10 +160,15 @@ def _elbow_circle(d: float, upper: float, fore: float) -> tuple[float, float]:
 
 @kernel(inline=True)
 def reach_geometry(z0, z1, z2, p0, p1, p2, lengths, limits, bend, eps, slack):  # fmt: skip
-    """`within_reach`'s two tests of a wrist frame (the hand's z axis z, its centre p), each tolerance widened by
-    `slack` (squared metres, radians, cosine), and what they measure: (whether it passes, the elbow angle (not
-    clamped), the shoulder-wrist distance d, the elbow circle's h and r, the closest approach of the forearm to
-    the hand's direction over the swivel circle); the last four are 0 where the distance or elbow test fails."""
+    """Two necessary tests of a wrist frame (the hand's z axis z, its centre p), each tolerance widened by
+    `slack` (squared metres, radians, cosine): the elbow can make the shoulder-wrist distance within its limits,
+    and (where `bend` applies) the hand can bend as far from some forearm direction as the wrist's flexion and
+    deviation allow: with R47 = Rz(a) Rx(b) Ry(c), the cosine between the forearm and the hand (their -z axes) is
+    cos(b) cos(c) >= `bend`, and over every swivel angle the largest dot product of the forearm with the hand's
+    direction g is ((d - h) g.u + r |g x u|) / fore. Targets that fail either without slack have no solution.
+    Returns what they measure: (whether it passes, the elbow angle (not clamped), the shoulder-wrist distance d,
+    the elbow circle's h and r, the closest approach of the forearm to the hand's direction over the swivel
+    circle); the last four are 0 where the distance or elbow test fails."""
     upper, fore = lengths[0], lengths[1]
     distance_sq = p0 * p0 + p1 * p1 + p2 * p2
     reach_slack = 1e3 * eps * (upper + fore) ** 2 + slack
@@ -179,17 +184,6 @@ def reach_geometry(z0, z1, z2, p0, p1, p2, lengths, limits, bend, eps, slack):  
     closest = ((d - h) * along + r * math.sqrt(max(1.0 - along * along, 0.0))) / fore
     passes = bend == NO_BEND_TEST or closest >= bend - 1e3 * eps - slack
     return passes, elbow, d, h, r, closest
-
-
-@kernel()
-def within_reach(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, limits: np.ndarray, bend: float, eps: float):
-    """Two necessary tests of a wrist frame (rotation R [3, 3], centre p [3]): the elbow can make the
-    shoulder-wrist distance within its limits, and (where `bend` applies) the hand can bend as far from some forearm
-    direction as the wrist's flexion and deviation allow: with R47 = Rz(a) Rx(b) Ry(c), the cosine between the
-    forearm and the hand (their -z axes) is cos(b) cos(c) >= `bend`, and over every swivel angle the largest
-    dot product of the forearm with the hand's direction g is ((d - h) g.u + r |g x u|) / fore. Targets that
-    fail either have no solution (`reach_geometry` without slack)."""
-    return reach_geometry(R[0, 2], R[1, 2], R[2, 2], p[0], p[1], p[2], lengths, limits, bend, eps, 0.0)[0]
 
 
 @kernel(inline=True)
@@ -375,7 +369,7 @@ def _wrist_feasible_somewhere(cuts, n, sinusoids, t, tables):  # fmt: skip
 def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps, source, coefficients, sinusoids,
                     has_roots, roots_y, roots_x, elbow):  # fmt: skip
     """The first pass over targets `start:stop` of wrist frames (rotations R_all [B, 3, 3], centres p_all [B, 3])
-    in the shoulder frame: writes, in order, the indices of the targets that pass `within_reach` (every other
+    in the shoulder frame: writes, in order, the indices of the targets that pass `reach_geometry` (every other
     has no solution) into `source` and returns how many; their swivel parametrisation in the same order: each
     group's rotation as (sin psi, cos psi, 1) coefficients into coefficients [., 2, 3, 3, 3], its limit
     sinusoids and their roots' atan2 arguments (`_limit_sinusoid`) into sinusoids [., 12, 3], has_roots [., 12],
@@ -390,8 +384,8 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
             p[i] = p_all[b, i]
             for j in range(3):
                 R[i, j] = R_all[b, i, j]
-        # `within_reach`, keeping what it measured: the elbow angle, the shoulder-wrist distance d and the elbow
-        # circle's centre distance h and radius r.
+        # The reach tests, keeping what they measured: the elbow angle, the shoulder-wrist distance d and the
+        # elbow circle's centre distance h and radius r.
         passes, elbow_t, d, h, r, _ = reach_geometry(R[0, 2], R[1, 2], R[2, 2], p[0], p[1], p[2], lengths, limits,
                                                       bend, eps, 0.0)  # fmt: skip
         if not passes:

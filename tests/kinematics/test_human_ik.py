@@ -231,7 +231,9 @@ def reach_test(arm: HumanArm, rotations: torch.Tensor, centres: torch.Tensor) ->
     parameters = kernel_parameters(arm.geometry, rotations.dtype)
     return torch.tensor(
         [
-            srs_kernel.within_reach(R, p, parameters.lengths, parameters.limits, parameters.bend, parameters.eps)
+            srs_kernel.reach_geometry(
+                *R[:, 2], *p, parameters.lengths, parameters.limits, parameters.bend, parameters.eps, 0.0
+            )[0]
             for R, p in zip(rotations.double().numpy(), centres.double().numpy(), strict=True)
         ]
     )
