@@ -238,21 +238,6 @@ def group_tables(rows, branches, wide, middle_sine, intervals, count):  # fmt: s
 
 
 @kernel(inline=True)
-def _joints(e0, e1, e2, joint0, signs, limits, tolerance, out):
-    """Joint values of one group from its Euler angles, shifted by multiples of 2pi into [low, low + 2pi) and
-    clamped into the limits (written to out[joint0:joint0 + 3]); whether all lie within them (up to
-    `tolerance`)."""
-    inside = True
-    for k, angle in enumerate((e0, e1, e2)):
-        joint = joint0 + k
-        low, high = limits[joint, 0], limits[joint, 1]
-        wrapped = remainder(signs[joint] * angle - (low - tolerance)) + (low - tolerance)
-        inside = inside and wrapped <= high + tolerance
-        out[joint] = min(max(wrapped, low), high)
-    return inside
-
-
-@kernel(inline=True)
 def _limit_sinusoid(coefficients, rows, t, k, sinusoids, roots_y, roots_x):  # fmt: skip
     """Target t's limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[t,
     k], and the atan2 arguments of its roots into roots_y and roots_x [t, 2k], [t, 2k + 1]; whether it has roots
