@@ -69,6 +69,12 @@ def _root_remainder(angle: float) -> float:
 
 
 @kernel(inline=True)
+def _terms(coefficients, t, group, i, j):
+    """Entry (i, j) of target t's group rotation A sin psi + B cos psi + C as its three terms (A, B, C)."""
+    return coefficients[t, group, i, j, 0], coefficients[t, group, i, j, 1], coefficients[t, group, i, j, 2]
+
+
+@kernel(inline=True)
 def swivel_arguments(coefficients, t, sines, cosines, N, y, x, block, code, row, first):
     """The atan2 arguments y and x [block] (7, N) of the Euler angles of target t's N solutions at their swivel
     angles' (sin, cos) (sines, cosines [N]): [0:4] the shoulder's Y-X-Z angles (`shoulder_angles`), [4:7] the
@@ -76,13 +82,13 @@ def swivel_arguments(coefficients, t, sines, cosines, N, y, x, block, code, row,
     sums to keep at its gimbal lock (`LOCK_TOTAL`, `LOCK_DIFFERENCE`; 0 elsewhere) added to its codes that are
     not 0. Each group's rotation is A sin psi + B cos psi + C (coefficients [t] (2, 3, 3, 3)). The loops run over
     the solutions with the coefficients in scalars, so that the compiler vectorises them."""
-    a00, b00, c00 = coefficients[t, 0, 0, 0, 0], coefficients[t, 0, 0, 0, 1], coefficients[t, 0, 0, 0, 2]
-    a01, b01, c01 = coefficients[t, 0, 0, 1, 0], coefficients[t, 0, 0, 1, 1], coefficients[t, 0, 0, 1, 2]
-    a10, b10, c10 = coefficients[t, 0, 1, 0, 0], coefficients[t, 0, 1, 0, 1], coefficients[t, 0, 1, 0, 2]
-    a11, b11, c11 = coefficients[t, 0, 1, 1, 0], coefficients[t, 0, 1, 1, 1], coefficients[t, 0, 1, 1, 2]
-    a12, b12, c12 = coefficients[t, 0, 1, 2, 0], coefficients[t, 0, 1, 2, 1], coefficients[t, 0, 1, 2, 2]
-    a20, b20, c20 = coefficients[t, 0, 2, 0, 0], coefficients[t, 0, 2, 0, 1], coefficients[t, 0, 2, 0, 2]
-    a21, b21, c21 = coefficients[t, 0, 2, 1, 0], coefficients[t, 0, 2, 1, 1], coefficients[t, 0, 2, 1, 2]
+    a00, b00, c00 = _terms(coefficients, t, 0, 0, 0)
+    a01, b01, c01 = _terms(coefficients, t, 0, 0, 1)
+    a10, b10, c10 = _terms(coefficients, t, 0, 1, 0)
+    a11, b11, c11 = _terms(coefficients, t, 0, 1, 1)
+    a12, b12, c12 = _terms(coefficients, t, 0, 1, 2)
+    a20, b20, c20 = _terms(coefficients, t, 0, 2, 0)
+    a21, b21, c21 = _terms(coefficients, t, 0, 2, 1)
     for n in range(N):
         sin_psi, cos_psi = sines[n], cosines[n]
         r00 = a00 * sin_psi + b00 * cos_psi + c00
@@ -96,11 +102,11 @@ def swivel_arguments(coefficients, t, sines, cosines, N, y, x, block, code, row,
         y[block, 1, n], x[block, 1, n] = -(r01 + r20), r00 - r21  # (1 - sin beta) (cos, sin)(alpha + gamma)
         y[block, 2, n], x[block, 2, n] = r10, r11  # cos(beta) (sin, cos)(gamma)
         y[block, 3, n], x[block, 3, n] = -r12, math.sqrt(r10 * r10 + r11 * r11)  # (sin, |cos|)(beta)
-    a01, b01, c01 = coefficients[t, 1, 0, 1, 0], coefficients[t, 1, 0, 1, 1], coefficients[t, 1, 0, 1, 2]
-    a11, b11, c11 = coefficients[t, 1, 1, 1, 0], coefficients[t, 1, 1, 1, 1], coefficients[t, 1, 1, 1, 2]
-    a20, b20, c20 = coefficients[t, 1, 2, 0, 0], coefficients[t, 1, 2, 0, 1], coefficients[t, 1, 2, 0, 2]
-    a21, b21, c21 = coefficients[t, 1, 2, 1, 0], coefficients[t, 1, 2, 1, 1], coefficients[t, 1, 2, 1, 2]
-    a22, b22, c22 = coefficients[t, 1, 2, 2, 0], coefficients[t, 1, 2, 2, 1], coefficients[t, 1, 2, 2, 2]
+    a01, b01, c01 = _terms(coefficients, t, 1, 0, 1)
+    a11, b11, c11 = _terms(coefficients, t, 1, 1, 1)
+    a20, b20, c20 = _terms(coefficients, t, 1, 2, 0)
+    a21, b21, c21 = _terms(coefficients, t, 1, 2, 1)
+    a22, b22, c22 = _terms(coefficients, t, 1, 2, 2)
     for n in range(N):
         sin_psi, cos_psi = sines[n], cosines[n]
         r01 = a01 * sin_psi + b01 * cos_psi + c01
