@@ -37,6 +37,7 @@ from kinematics.srs_kernel import (
     cut_range,
     group_tables,
     joints_range,
+    pair_table,
     sinusoids_range,
 )
 
@@ -180,6 +181,7 @@ def group_limits(geometry: SRSGeometry) -> tuple[np.ndarray, ...]:
 def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
     """The kernel's description of an arm, for targets of `dtype` (its tolerances scale with the dtype's eps)."""
     rows, branches, *limit_test = group_limits(geometry)
+    tables = group_tables(rows, branches, *limit_test)
     # The hand-bend test needs both bend angles within a quarter turn, on the first wrist branch only.
     wrist_limits = geometry.euler_limits(WRIST).double()
     bend = wrist_limits[1:].abs().amax(-1)
@@ -190,7 +192,8 @@ def kernel_parameters(geometry: SRSGeometry, dtype: torch.dtype) -> Parameters:
         limits=geometry.limits.double().numpy().copy(),
         rows=rows,
         branches=branches,
-        tables=group_tables(rows, branches, *limit_test),
+        tables=tables,
+        pairs_at=pair_table(branches, tables),
         bend=math.cos(bend[0]) * math.cos(bend[1]) if usable else NO_BEND_TEST,
         eps=float(torch.finfo(dtype).eps),
     )
@@ -304,8 +307,8 @@ def solve_part(
     y, x = np.empty((reached * pairs, ARGUMENTS, samples)), np.empty((reached * pairs, ARGUMENTS, samples))
     code, block_of = np.empty((reached, N), dtype=np.int8), np.empty((reached, pairs), dtype=np.int64)
     count, blocks = cut_range(roots, has_roots, sinusoids, coefficients, source, reached, samples,
-                              parameters.branches, parameters.tables, dense, found, swivel, step, y, x, block_of, code,
-                              elbow)  # fmt: skip
+                              parameters.branches, parameters.tables, parameters.pairs_at, dense, found, swivel, step,
+                              y, x, block_of, code, elbow)  # fmt: skip
     angles = np.arctan2(y[:blocks], x[:blocks], out=y[:blocks])
     joints_range(angles, code, block_of, elbow, found, count, dense, samples, parameters.signs, parameters.limits,
                  parameters.branches, parameters.eps, q, valid)  # fmt: skip

@@ -41,8 +41,9 @@ class Parameters(NamedTuple):
     entries of its group's rotation (shoulder rows 0-5, wrist rows 6-11); `branches` [2, 2]: the Euler branches
     each group allows, in slots (0: cos(middle) >= 0, 1: the other; -1: an empty slot); `tables` [2, 2, 64]:
     whether a group's joints are within their limits on a slot's branch, for each sign pattern of its six limit
-    sinusoids (`group_tables`); `bend`: the hand-bend test's cosine bound (`NO_BEND_TEST` where it does not
-    apply); `eps` of the targets' dtype (the tolerances scale with it)."""
+    sinusoids (`group_tables`); `pairs_at` [4096]: the feasible branch pairs of each sign pattern of all twelve
+    (`pair_table`); `bend`: the hand-bend test's cosine bound (`NO_BEND_TEST` where it does not apply); `eps` of
+    the targets' dtype (the tolerances scale with it)."""
 
     lengths: np.ndarray
     signs: np.ndarray
@@ -50,6 +51,7 @@ class Parameters(NamedTuple):
     rows: np.ndarray
     branches: np.ndarray
     tables: np.ndarray
+    pairs_at: np.ndarray
     bend: float
     eps: float
 
@@ -243,22 +245,36 @@ def group_tables(rows, branches, wide, middle_sine, intervals, count):  # fmt: s
     return tables
 
 
+@kernel()
+def pair_table(branches, tables):
+    """`Parameters.pairs_at` [4096]: the branch pairs that the limits allow (in the order of the slots (0, 0),
+    (0, 1), (1, 0), (1, 1) of `branches`) on which both groups are within their limits (`tables`), for each sign
+    pattern of the twelve limit sinusoids (bits 0-5 the shoulder's, 6-11 the wrist's), as bits (bit c: pair c)."""
+    pairs_at = np.zeros(1 << 12, dtype=np.uint8)
+    for state in range(1 << 12):
+        pair = 0
+        for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            if branches[0, i] >= 0 and branches[1, j] >= 0:
+                if tables[0, i, state & 63] and tables[1, j, state >> 6]:
+                    pairs_at[state] |= 1 << pair
+                pair += 1
+    return pairs_at
+
+
 @kernel(inline=True)
-def _limit_sinusoid(coefficients, rows, t, k, sinusoids, roots_y, roots_x):  # fmt: skip
-    """Target t's limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's) into sinusoids[t,
-    k], and the atan2 arguments of its roots into roots_y and roots_x [t, 2k], [t, 2k + 1]; whether it has roots
-    ((0, 1) both where not). For a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and
-    pi - base - phase, with sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow
-    without a transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
+def _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids, roots_y, roots_x):  # fmt: skip
+    """Target t's limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's; its y and x entries
+    (row, column) of the group's rotation in entries[k]) into sinusoids[t, k], and the atan2 arguments of its
+    roots into roots_y and roots_x [t, 2k], [t, 2k + 1]; whether it has roots ((0, 1) both where not). For
+    a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase, with
+    sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
+    transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
     group = 0 if k < 6 else 1
-    y, x = int(rows[k, 0]), int(rows[k, 1])
-    for c in range(3):
-        sinusoids[t, k, c] = (
-            coefficients[t, group, y // 3, y % 3, c] * rows[k, 2]
-            + coefficients[t, group, x // 3, x % 3, c] * rows[k, 3]
-        )
-    sinusoids[t, k, 2] -= rows[k, 4]
-    a, b, c = sinusoids[t, k, 0], sinusoids[t, k, 1], sinusoids[t, k, 2]
+    i, j, m, n, y_weight, x_weight = entries[k, 0], entries[k, 1], entries[k, 2], entries[k, 3], rows[k, 2], rows[k, 3]
+    a = coefficients[t, group, i, j, 0] * y_weight + coefficients[t, group, m, n, 0] * x_weight
+    b = coefficients[t, group, i, j, 1] * y_weight + coefficients[t, group, m, n, 1] * x_weight
+    c = coefficients[t, group, i, j, 2] * y_weight + coefficients[t, group, m, n, 2] * x_weight - rows[k, 4]
+    sinusoids[t, k, 0], sinusoids[t, k, 1], sinusoids[t, k, 2] = a, b, c
     amplitude = math.sqrt(a * a + b * b)
     ratio = -c / max(amplitude, TINY)
     if amplitude > 1e-12 and abs(ratio) <= 1.0:
@@ -369,6 +385,10 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
     ref, rotation = np.empty((3, 3)), np.empty((3, 3))
     R = np.empty((3, 3))
     p = np.empty(3)
+    entries = np.empty((12, 4), dtype=np.int64)  # each sinusoid's y and x entries as (row, column)
+    for k in range(12):
+        y, x = int(rows[k, 0]), int(rows[k, 1])
+        entries[k, 0], entries[k, 1], entries[k, 2], entries[k, 3] = y // 3, y % 3, x // 3, x % 3
     count = 0
     for b in range(start, stop):
         for i in range(3):
@@ -432,7 +452,7 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
                 coefficients[t, 1, 1, j, c] = rotation[1, j]
                 coefficients[t, 1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
         for k in range(12):
-            has_roots[t, k] = _limit_sinusoid(coefficients, rows, t, k, sinusoids, roots_y, roots_x)
+            has_roots[t, k] = _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids, roots_y, roots_x)
         elbow[count] = elbow_t
         count += 1
     return count
@@ -456,8 +476,8 @@ def workspace(samples):
 
 
 @kernel()
-def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples, branches, tables, dense, found,
-              swivel, step, y, x, block_of, code, elbow):  # fmt: skip
+def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples, branches, tables, pairs_at, dense,
+              found, swivel, step, y, x, block_of, code, elbow):  # fmt: skip
     """The second pass, over the first `count` targets of `sinusoids_range` (its source, sinusoids,
     coefficients, has_roots and elbow [.], in place) with the atan2 values of their roots [., 24]: writes, in
     order, the indices of the targets with a feasible swivel arc into `found` and returns how many; every other
@@ -469,10 +489,9 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
     block_of [., pairs] (-1 for the others: they have no solution). Returns (targets, blocks) written
     (`joints_range` finishes them once the atan2 are taken, on the blocks only)."""
     cuts, shoulder_cuts, lengths_of_arcs, pairs_on, feasible, share, cumulative, sines, cosines = workspace(samples)
-    pair_slots, pairs = np.empty((4, 2), dtype=np.int64), 0  # the branch pairs the limits allow: slots (i, j)
+    pairs = 0  # the branch pairs the limits allow
     for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
         if branches[0, i] >= 0 and branches[1, j] >= 0:
-            pair_slots[pairs, 0], pair_slots[pairs, 1] = i, j
             pairs += 1
     solved, blocks = 0, 0
     for t in range(count):
@@ -499,15 +518,10 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
             if offset:
                 state = _crossed(cuts, m, state)
             lengths_of_arcs[m] = _length(cuts, m, ARCS)
-            # Which branch pairs are feasible on the arc, as bits (bit c: pair c of `pair_slots`); none where it
-            # lies between repeated cuts (missing roots are all 0).
-            on = 0
-            if lengths_of_arcs[m] > 0.0:
-                for c in range(pairs):
-                    if tables[0, pair_slots[c, 0], state & 63] and tables[1, pair_slots[c, 1], state >> 6]:
-                        on |= 1 << c
-            pairs_on[m] = on
-            any_on |= on
+            # The branch pairs feasible on the arc; none where it lies between repeated cuts (missing roots are
+            # all 0).
+            pairs_on[m] = pairs_at[state] if lengths_of_arcs[m] > 0.0 else 0
+            any_on |= pairs_on[m]
         if not any_on:
             continue
 
