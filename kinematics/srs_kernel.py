@@ -528,6 +528,11 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
         # Spread the samples over each branch pair's feasible length; each interval's first arc gets an extra
         # share equal to the sample spacing, so that with fewer intervals than samples each gets a sample.
         for combo in range(pairs):
+            if not any_on >> combo & 1:  # no feasible arc on this branch pair: no solution, zero configurations
+                for n in range(combo * samples, (combo + 1) * samples):  # the spread below, every share 0
+                    swivel[row, n], step[row, n], code[solved, n] = cuts[ARCS - 1, 0] + 0.0, 0.0, 0
+                block_of[solved, combo] = -1
+                continue
             intervals_here, total = 0, 0.0
             for m in range(ARCS):
                 feasible[m] = pairs_on[m] >> combo & 1 != 0
@@ -545,7 +550,6 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                 running += share[m]
                 cumulative[m] = running
             spacing = cumulative[ARCS - 1] / samples
-            live = total > 0.0
             segment = 0  # searchsorted(cumulative, target, right=True), at most the last arc: the targets grow
             # Within an arc consecutive samples are a constant turn apart: its (sin, cos) turn the last sample's
             # into the next one's, so that only an arc's first sample takes a sine and a cosine.
@@ -560,9 +564,6 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                 psi = cuts[segment, 0] + min(max(fraction, 0.0), 1.0) * lengths_of_arcs[segment]
                 swivel[row, n] = psi
                 step[row, n] = spacing
-                if not live:  # no feasible arc on this branch pair: no solution, zero configurations
-                    code[solved, n] = 0
-                    continue
                 if segment == turning and 0.0 <= fraction <= 1.0:
                     sin_psi, cos_psi = sin_psi * cos_turn + cos_psi * sin_turn, cos_psi * cos_turn - sin_psi * sin_turn
                 else:
@@ -574,10 +575,9 @@ def cut_range(roots, has_roots, sinusoids, coefficients, source, count, samples,
                     turning = segment if 0.0 <= fraction <= 1.0 else -1
                 sines[s], cosines[s] = sin_psi, cos_psi
                 code[solved, n] = LIVE + (FEASIBLE if feasible[segment] else 0)
-            block_of[solved, combo] = blocks if live else -1
-            if live:
-                swivel_arguments(coefficients, t, sines, cosines, samples, y, x, blocks, code, solved, combo * samples)
-                blocks += 1
+            block_of[solved, combo] = blocks
+            swivel_arguments(coefficients, t, sines, cosines, samples, y, x, blocks, code, solved, combo * samples)
+            blocks += 1
         found[solved] = b
         elbow[solved] = elbow[t]
         solved += 1
