@@ -262,29 +262,38 @@ def pair_table(branches, tables):
 
 
 @kernel(inline=True)
-def _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids, roots_y, roots_x):  # fmt: skip
+def _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids):  # fmt: skip
     """Target t's limit sinusoid k (rows 0-5 on the shoulder's rotation, 6-11 on the wrist's; its y and x entries
-    (row, column) of the group's rotation in entries[k]) into sinusoids[t, k], and the atan2 arguments of its
-    roots into roots_y and roots_x [t, 2k], [t, 2k + 1]; whether it has roots ((0, 1) both where not). For
-    a sin psi + b cos psi + c with amplitude A the roots are psi = base - phase and pi - base - phase, with
-    sin(base) = -c / A and (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a
-    transcendental, and their angles from one atan2 each (`cut_range` takes them)."""
+    (row, column) of the group's rotation in entries[k]) into sinusoids[t, k] as (a, b, c) of
+    a sin psi + b cos psi + c (`_roots` finds where it vanishes)."""
     group = 0 if k < 6 else 1
     i, j, m, n, y_weight, x_weight = entries[k, 0], entries[k, 1], entries[k, 2], entries[k, 3], rows[k, 2], rows[k, 3]
-    a = coefficients[t, group, i, j, 0] * y_weight + coefficients[t, group, m, n, 0] * x_weight
-    b = coefficients[t, group, i, j, 1] * y_weight + coefficients[t, group, m, n, 1] * x_weight
-    c = coefficients[t, group, i, j, 2] * y_weight + coefficients[t, group, m, n, 2] * x_weight - rows[k, 4]
-    sinusoids[t, k, 0], sinusoids[t, k, 1], sinusoids[t, k, 2] = a, b, c
+    sinusoids[t, k, 0] = coefficients[t, group, i, j, 0] * y_weight + coefficients[t, group, m, n, 0] * x_weight
+    sinusoids[t, k, 1] = coefficients[t, group, i, j, 1] * y_weight + coefficients[t, group, m, n, 1] * x_weight
+    sinusoids[t, k, 2] = (
+        coefficients[t, group, i, j, 2] * y_weight + coefficients[t, group, m, n, 2] * x_weight - rows[k, 4]
+    )
+
+
+@kernel(inline=True)
+def _roots(sinusoids, t, k, has_roots, roots_y, roots_x):  # fmt: skip
+    """Whether target t's limit sinusoid k has roots into has_roots[t, k], and the atan2 arguments of its roots
+    into roots_y and roots_x [t, 2k], [t, 2k + 1] ((0, 1) both where it has none). For a sin psi + b cos psi + c
+    with amplitude A the roots are psi = base - phase and pi - base - phase, with sin(base) = -c / A and
+    (cos, sin)(phase) = (a, b) / A: their sines and cosines follow without a transcendental, and their angles
+    from one atan2 each (`cut_range` takes them). Without a branch, so that a loop of these vectorises."""
+    a, b, c = sinusoids[t, k, 0], sinusoids[t, k, 1], sinusoids[t, k, 2]
     amplitude = math.sqrt(a * a + b * b)
-    ratio = -c / max(amplitude, TINY)
-    if amplitude > 1e-12 and abs(ratio) <= 1.0:
-        a, b = a / amplitude, b / amplitude
-        root = math.sqrt(1.0 - ratio * ratio)  # cos(base)
-        roots_y[t, 2 * k], roots_x[t, 2 * k] = ratio * a - root * b, root * a + ratio * b
-        roots_y[t, 2 * k + 1], roots_x[t, 2 * k + 1] = ratio * a + root * b, ratio * b - root * a
-        return True
-    roots_y[t, 2 * k], roots_x[t, 2 * k], roots_y[t, 2 * k + 1], roots_x[t, 2 * k + 1] = 0.0, 1.0, 0.0, 1.0
-    return False
+    scale = max(amplitude, TINY)
+    ratio = -c / scale
+    real = (amplitude > 1e-12) & (abs(ratio) <= 1.0)
+    a, b = a / scale, b / scale
+    root = math.sqrt(max(1.0 - ratio * ratio, 0.0))  # cos(base)
+    has_roots[t, k] = real
+    roots_y[t, 2 * k] = ratio * a - root * b if real else 0.0
+    roots_x[t, 2 * k] = root * a + ratio * b if real else 1.0
+    roots_y[t, 2 * k + 1] = ratio * a + root * b if real else 0.0
+    roots_x[t, 2 * k + 1] = ratio * b - root * a if real else 1.0
 
 
 @kernel(inline=True)
@@ -379,9 +388,9 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
     in the shoulder frame: writes, in order, the indices of the targets that pass `reach_geometry` (every other
     has no solution) into `source` and returns how many; their swivel parametrisation in the same order: each
     group's rotation as (sin psi, cos psi, 1) coefficients into coefficients [., 2, 3, 3, 3], its limit
-    sinusoids and their roots' atan2 arguments (`_limit_sinusoid`) into sinusoids [., 12, 3], has_roots [., 12],
-    roots_y and roots_x [., 24], and the elbow angle into elbow [.]. `cut_range` goes on once the roots' atan2
-    are taken (`kinematics.srs_ik.solve_part`)."""
+    sinusoids (`_limit_sinusoid`) into sinusoids [., 12, 3] and their roots' atan2 arguments (`_roots`) into
+    has_roots [., 12], roots_y and roots_x [., 24], and the elbow angle into elbow [.]. `cut_range` goes on once
+    the roots' atan2 are taken (`kinematics.srs_ik.solve_part`)."""
     ref, rotation = np.empty((3, 3)), np.empty((3, 3))
     R = np.empty((3, 3))
     p = np.empty(3)
@@ -452,7 +461,9 @@ def sinusoids_range(R_all, p_all, start, stop, lengths, limits, rows, bend, eps,
                 coefficients[t, 1, 1, j, c] = rotation[1, j]
                 coefficients[t, 1, 2, j, c] = -s_e * rotation[0, j] + c_e * rotation[2, j]
         for k in range(12):
-            has_roots[t, k] = _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids, roots_y, roots_x)
+            _limit_sinusoid(coefficients, rows, entries, t, k, sinusoids)
+        for k in range(12):
+            _roots(sinusoids, t, k, has_roots, roots_y, roots_x)
         elbow[count] = elbow_t
         count += 1
     return count
